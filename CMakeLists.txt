@@ -1,0 +1,82 @@
+cmake_minimum_required(VERSION 3.25)
+project(afterglow VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(AFTERGLOW_WINDOW "Build the windowed viewer (needs GLFW)" OFF)
+option(AFTERGLOW_TESTS "Build the tests" ON)
+option(AFTERGLOW_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+if(AFTERGLOW_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Vulkan REQUIRED)
+find_package(OpenEXR REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
+find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
+
+# --- Shaders: GLSL -> SPIR-V at build time, next to the executable ----------
+set(SHADER_OUT ${CMAKE_BINARY_DIR}/shaders)
+file(GLOB SHADER_INCLUDES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/shaders/*.glsl ${CMAKE_SOURCE_DIR}/shaders/*.h)
+file(GLOB SHADER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/shaders/*.comp)
+set(SPIRV_FILES)
+foreach(src ${SHADER_SOURCES})
+  get_filename_component(name ${src} NAME)
+  set(spv ${SHADER_OUT}/${name}.spv)
+  add_custom_command(
+    OUTPUT ${spv}
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${SHADER_OUT}
+    COMMAND ${GLSLANG_VALIDATOR} -V --target-env vulkan1.2 -I${CMAKE_SOURCE_DIR}/shaders -o ${spv} ${src}
+    DEPENDS ${src} ${SHADER_INCLUDES}
+    COMMENT "glslang ${name}"
+    VERBATIM)
+  list(APPEND SPIRV_FILES ${spv})
+endforeach()
+add_custom_target(shaders ALL DEPENDS ${SPIRV_FILES})
+
+# --- Engine library ----------------------------------------------------------
+add_library(afterglow_engine STATIC
+  engine/vk/check.cpp
+  engine/vk/context.cpp
+  engine/vk/resources.cpp
+  engine/vk/barrier.cpp
+  engine/vk/pipeline.cpp
+  engine/vk/timer.cpp
+  engine/scene/loader.cpp
+  engine/camera/camera.cpp
+  engine/render/raytrace_stage.cpp
+  engine/render/tonemap_stage.cpp
+  engine/render/renderer.cpp
+  engine/io/atomic_file.cpp
+  engine/io/image_io.cpp
+)
+target_include_directories(afterglow_engine PUBLIC engine shaders)
+target_compile_options(afterglow_engine PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
+target_link_libraries(afterglow_engine PUBLIC Vulkan::Vulkan OpenEXR::OpenEXR nlohmann_json::nlohmann_json PkgConfig::STB)
+add_dependencies(afterglow_engine shaders)
+
+# --- The executable ------------------------------------------------------------
+add_executable(afterglow
+  tools/main.cpp
+  tools/cli_common.cpp
+  tools/cmd_devices.cpp
+  tools/cmd_render.cpp
+)
+target_compile_definitions(afterglow PRIVATE AFTERGLOW_VERSION="${PROJECT_VERSION}")
+target_compile_options(afterglow PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
+target_link_libraries(afterglow PRIVATE afterglow_engine CLI11::CLI11)
+
+if(AFTERGLOW_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,29 @@
+// raytrace_stage.h: the path-tracing compute pipeline, specialised to the
+// scene's sizes, its descriptor sets (one per frame slot) and its dispatch.
+#pragma once
+
+#include <vulkan/vulkan.h>
+
+#include <vector>
+
+#include "render/settings.h"
+#include "scene/scene.h"
+#include "vk/pipeline.h"
+#include "vk/resources.h"
+
+namespace ag {
+
+struct RaytraceStage {
+  vk::ComputePipeline pipeline;
+  vk::Buffer spheres, planes, materials;  // scene data, written once
+  std::vector<VkDescriptorSet> sets;      // one per frame slot
+};
+
+RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, const RenderSettings& s,
+                                    VkDescriptorPool pool, const std::vector<VkBuffer>& frame_uniforms,
+                                    const vk::Image& colour, const vk::Image& distance);
+void record_raytrace(VkCommandBuffer cmd, const RaytraceStage& st, uint32_t slot, uint32_t width,
+                     uint32_t height);
+void destroy(const vk::Context& ctx, RaytraceStage& st);
+
+}  // namespace ag

@@ -1,0 +1,95 @@
+// renderer.h: owns the storage images that flow between the stages, the frame
+// slots (command buffer, fence, uniforms, timestamps) and records one frame:
+// raytrace, then tonemap, with the barriers between them written out in order.
+// The reprojection-accumulate stage slots in between, reading and writing
+// history images that persist from frame to frame.
+#pragma once
+
+#include <vulkan/vulkan.h>
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "camera/camera.h"
+#include "render/raytrace_stage.h"
+#include "render/settings.h"
+#include "render/tonemap_stage.h"
+#include "scene/scene.h"
+#include "vk/resources.h"
+#include "vk/timer.h"
+
+namespace ag {
+
+namespace vk {
+class Context;
+}
+
+// GPU milliseconds per stage of one finished frame; negative = not recorded.
+struct FrameStats {
+  uint32_t frame = 0;
+  std::array<double, kStageCount> stage_ms{-1.0, -1.0, -1.0};
+};
+
+// Host copies of a frame's images (row-major, top row first).
+struct FrameImages {
+  uint32_t width = 0, height = 0;
+  std::vector<float> colour;    // rgba32f, linear radiance
+  std::vector<float> distance;  // first-hit distance, +inf for the sky
+  std::vector<uint8_t> ldr;     // rgba8 sRGB (empty when tonemap is off)
+};
+
+class Renderer {
+ public:
+  // Two slots: the CPU records frame n+1 while the GPU runs frame n.
+  static constexpr uint32_t kFrameSlots = 2;
+
+  Renderer(vk::Context& ctx, const Scene& scene, const RenderSettings& settings);
+  ~Renderer();
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+
+  // Records and submits one frame seen from pose. With readback, the frame
+  // also copies its images to host memory, for read_back() once it finished.
+  void submit_frame(const CameraPose& pose, uint32_t frame_index, bool readback);
+
+  // Waits for every submitted frame; the stats of the last one.
+  FrameStats finish();
+  FrameImages read_back() const;
+
+  const RenderSettings& settings() const { return settings_; }
+
+ private:
+  struct Slot {
+    VkCommandBuffer cmd = VK_NULL_HANDLE;
+    VkFence fence = VK_NULL_HANDLE;
+    vk::Buffer uniforms;
+    vk::StageTimer timer;
+    bool pending = false;  // submitted and not yet waited for
+    std::array<bool, kStageCount> recorded{};
+    uint32_t frame = 0;
+  };
+
+  void record_frame(Slot& slot, uint32_t slot_index, bool readback);
+  FrameStats wait(Slot& slot);
+
+  vk::Context& ctx_;
+  const Scene& scene_;
+  RenderSettings settings_;
+
+  VkCommandPool command_pool_ = VK_NULL_HANDLE;
+  VkDescriptorPool descriptor_pool_ = VK_NULL_HANDLE;
+  std::array<Slot, kFrameSlots> slots_;
+  uint32_t next_slot_ = 0;
+  FrameStats last_stats_;
+
+  vk::Image colour_;    // rgba32f, raytrace output
+  vk::Image distance_;  // r32f, raytrace output
+  vk::Image ldr_;       // rgba8, tonemap output
+  vk::Buffer readback_colour_, readback_distance_, readback_ldr_;
+
+  RaytraceStage raytrace_;
+  TonemapStage tonemap_;
+};
+
+}  // namespace ag

@@ -1,0 +1,24 @@
+// settings.h: what one render needs besides the scene, and the stage indices
+// used for timing.
+#pragma once
+
+#include <cstdint>
+
+namespace ag {
+
+struct RenderSettings {
+  uint32_t width = 1280, height = 720;
+  uint32_t spp = 1;        // samples per pixel per frame, looped inside the shader
+  uint32_t max_depth = 8;  // path segments, the camera ray included
+  uint32_t seed = 0;
+  float exposure = 0.0f;   // stops
+  bool tonemap = true;     // record the tonemap stage (only needed for PNG / display)
+};
+
+enum Stage : uint32_t { kStageRaytrace = 0, kStageAccumulate = 1, kStageTonemap = 2, kStageCount = 3 };
+inline const char* stage_name(uint32_t s) {
+  static const char* names[] = {"raytrace", "accumulate", "tonemap"};
+  return s < kStageCount ? names[s] : "?";
+}
+
+}  // namespace ag

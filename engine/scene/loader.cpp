@@ -1,0 +1,305 @@
+#include "scene/loader.h"
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "util/error.h"
+
+namespace ag {
+namespace {
+
+using json = nlohmann::json;
+
+// Carries the file name and the JSON path of the value being read, so that
+// each message names both: "scenes/x.json: objects[2].radius: must be > 0".
+struct Reader {
+  const std::string& file;
+
+  [[noreturn]] void fail(const std::string& field, const std::string& what) const {
+    throw InputError(file + ": " + field + ": " + what);
+  }
+
+  void only_keys(const json& obj, const std::string& field, std::initializer_list<const char*> keys) const {
+    if (!obj.is_object()) fail(field, "must be an object");
+    std::set<std::string> allowed(keys.begin(), keys.end());
+    for (auto it = obj.begin(); it != obj.end(); ++it)
+      if (!allowed.count(it.key()))
+        fail(join(field, it.key()), "unknown field (allowed: " + list(allowed) + ")");
+  }
+
+  static std::string join(const std::string& field, const std::string& key) {
+    return field.empty() ? key : field + "." + key;
+  }
+
+  static std::string list(const std::set<std::string>& s) {
+    std::string out;
+    for (const auto& k : s) out += (out.empty() ? "" : ", ") + k;
+    return out;
+  }
+
+  const json& required(const json& obj, const std::string& field, const char* key) const {
+    auto it = obj.find(key);
+    if (it == obj.end()) fail(join(field, key), "missing");
+    return *it;
+  }
+
+  float number(const json& v, const std::string& field) const {
+    if (!v.is_number()) fail(field, "must be a number, got " + std::string(v.type_name()));
+    double d = v.get<double>();
+    float f = float(d);
+    if (!std::isfinite(d) || !std::isfinite(f)) fail(field, "must be a finite number");
+    return f;
+  }
+
+  uint32_t count(const json& v, const std::string& field, uint32_t lo, uint32_t hi) const {
+    if (!v.is_number_integer() && !v.is_number_unsigned())
+      fail(field, "must be a whole number, got " + std::string(v.type_name()));
+    long long n = v.get<long long>();
+    if (n < lo || n > hi) fail(field, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    return uint32_t(n);
+  }
+
+  glm::vec3 vec3(const json& v, const std::string& field) const {
+    if (!v.is_array() || v.size() != 3) fail(field, "must be an array of 3 numbers");
+    return {number(v[0], field + "[0]"), number(v[1], field + "[1]"), number(v[2], field + "[2]")};
+  }
+
+  glm::vec3 vec3_in(const json& v, const std::string& field, float lo, float hi) const {
+    glm::vec3 c = vec3(v, field);
+    for (int i = 0; i < 3; ++i)
+      if (c[i] < lo || c[i] > hi) {
+        std::ostringstream s;
+        s << "components must be in [" << lo << ", " << hi << "], got " << c[i];
+        fail(field, s.str());
+      }
+    return c;
+  }
+
+  std::string string(const json& v, const std::string& field) const {
+    if (!v.is_string()) fail(field, "must be a string, got " + std::string(v.type_name()));
+    return v.get<std::string>();
+  }
+};
+
+float optional_number(const Reader& r, const json& obj, const std::string& field, const char* key, float dflt) {
+  auto it = obj.find(key);
+  return it == obj.end() ? dflt : r.number(*it, Reader::join(field, key));
+}
+
+CameraDesc read_camera(const Reader& r, const json& j) {
+  const std::string f = "camera";
+  r.only_keys(j, f, {"position", "look_at", "up", "vfov"});
+  CameraDesc c;
+  c.position = r.vec3(r.required(j, f, "position"), "camera.position");
+  c.look_at = r.vec3(r.required(j, f, "look_at"), "camera.look_at");
+  c.up = j.contains("up") ? r.vec3(j["up"], "camera.up") : glm::vec3(0, 1, 0);
+  c.vfov_deg = r.number(r.required(j, f, "vfov"), "camera.vfov");
+  if (!(c.vfov_deg > 0.0f && c.vfov_deg < 180.0f)) r.fail("camera.vfov", "must be in (0, 180) degrees");
+  glm::vec3 view = c.look_at - c.position;
+  if (glm::length(view) <= 0.0f) r.fail("camera.look_at", "must differ from camera.position");
+  if (glm::length(c.up) <= 0.0f) r.fail("camera.up", "must not be zero");
+  // A camera basis needs up and the view direction to span a plane.
+  glm::vec3 side = glm::cross(glm::normalize(view), glm::normalize(c.up));
+  if (glm::length(side) < 1e-6f) r.fail("camera.up", "must not be parallel to the view direction");
+  return c;
+}
+
+Material read_material(const Reader& r, const json& j, const std::string& f, const std::string& name) {
+  r.only_keys(j, f, {"diffuse", "metal", "dielectric", "absorption"});
+  Material m;
+  m.name = name;
+  float wd = 0, wm = 0, wt = 0;
+  if (j.contains("diffuse")) {
+    const std::string fd = f + ".diffuse";
+    const json& d = j["diffuse"];
+    r.only_keys(d, fd, {"albedo", "checker", "weight"});
+    m.diffuse_albedo = r.vec3_in(r.required(d, fd, "albedo"), fd + ".albedo", 0.0f, 1.0f);
+    wd = optional_number(r, d, fd, "weight", 1.0f);
+    if (d.contains("checker")) {
+      const std::string fc = fd + ".checker";
+      r.only_keys(d["checker"], fc, {"albedo", "size"});
+      m.checker = true;
+      m.checker_albedo = r.vec3_in(r.required(d["checker"], fc, "albedo"), fc + ".albedo", 0.0f, 1.0f);
+      m.checker_size = r.number(r.required(d["checker"], fc, "size"), fc + ".size");
+      if (!(m.checker_size > 0.0f)) r.fail(fc + ".size", "must be > 0");
+    }
+    if (wd < 0.0f) r.fail(fd + ".weight", "must be >= 0");
+  }
+  if (j.contains("metal")) {
+    const std::string fm = f + ".metal";
+    const json& d = j["metal"];
+    r.only_keys(d, fm, {"albedo", "fuzz", "weight"});
+    m.metal_albedo = r.vec3_in(r.required(d, fm, "albedo"), fm + ".albedo", 0.0f, 1.0f);
+    m.fuzz = optional_number(r, d, fm, "fuzz", 0.0f);
+    if (m.fuzz < 0.0f || m.fuzz > 1.0f) r.fail(fm + ".fuzz", "must be in [0, 1]");
+    wm = optional_number(r, d, fm, "weight", 1.0f);
+    if (wm < 0.0f) r.fail(fm + ".weight", "must be >= 0");
+  }
+  if (j.contains("dielectric")) {
+    const std::string ft = f + ".dielectric";
+    const json& d = j["dielectric"];
+    r.only_keys(d, ft, {"ior", "weight"});
+    m.ior = r.number(r.required(d, ft, "ior"), ft + ".ior");
+    if (!(m.ior > 0.0f)) r.fail(ft + ".ior", "must be > 0");
+    wt = optional_number(r, d, ft, "weight", 1.0f);
+    if (wt < 0.0f) r.fail(ft + ".weight", "must be >= 0");
+  }
+  if (j.contains("absorption")) m.absorption = r.vec3_in(j["absorption"], f + ".absorption", 0.0f, 1.0f);
+  float sum = wd + wm + wt;
+  if (!(sum > 0.0f)) r.fail(f, "needs at least one of diffuse, metal, dielectric with a weight > 0");
+  m.w_diffuse = wd / sum;
+  m.w_metal = wm / sum;
+  m.w_dielectric = wt / sum;
+  return m;
+}
+
+Sky read_sky(const Reader& r, const json& j) {
+  r.only_keys(j, "sky", {"type", "radiance", "horizon", "zenith"});
+  Sky s;
+  std::string type = r.string(r.required(j, "sky", "type"), "sky.type");
+  if (type == "constant") {
+    if (j.contains("horizon") || j.contains("zenith")) r.fail("sky", "a constant sky takes only 'radiance'");
+    s.kind = SkyKind::kConstant;
+    s.a = r.vec3_in(r.required(j, "sky", "radiance"), "sky.radiance", 0.0f, INFINITY);
+  } else if (type == "gradient") {
+    if (j.contains("radiance")) r.fail("sky.radiance", "a gradient sky takes 'horizon' and 'zenith'");
+    s.kind = SkyKind::kGradient;
+    s.a = r.vec3_in(r.required(j, "sky", "horizon"), "sky.horizon", 0.0f, INFINITY);
+    s.b = r.vec3_in(r.required(j, "sky", "zenith"), "sky.zenith", 0.0f, INFINITY);
+  } else {
+    r.fail("sky.type", "must be \"constant\" or \"gradient\", got \"" + type + "\"");
+  }
+  return s;
+}
+
+RenderDefaults read_render(const Reader& r, const json& j) {
+  r.only_keys(j, "render", {"width", "height", "spp", "max_depth", "seed", "exposure"});
+  RenderDefaults d;
+  if (j.contains("width")) d.width = r.count(j["width"], "render.width", 1, 1u << 16);
+  if (j.contains("height")) d.height = r.count(j["height"], "render.height", 1, 1u << 16);
+  if (j.contains("spp")) d.spp = r.count(j["spp"], "render.spp", 1, 1u << 20);
+  if (j.contains("max_depth")) d.max_depth = r.count(j["max_depth"], "render.max_depth", 1, 1024);
+  if (j.contains("seed")) d.seed = r.count(j["seed"], "render.seed", 0, 0xffffffffu);
+  if (j.contains("exposure")) {
+    d.exposure = r.number(j["exposure"], "render.exposure");
+    if (std::fabs(d.exposure) > 64.0f) r.fail("render.exposure", "must be in [-64, 64] stops");
+  }
+  return d;
+}
+
+// Position of a byte offset as 1-based line and column, for syntax errors.
+std::string line_col(const std::string& text, size_t byte) {
+  size_t line = 1, col = 1;
+  for (size_t i = 0; i < byte && i < text.size(); ++i) {
+    if (text[i] == '\n') {
+      ++line;
+      col = 1;
+    } else {
+      ++col;
+    }
+  }
+  return std::to_string(line) + ":" + std::to_string(col);
+}
+
+}  // namespace
+
+Scene parse_scene(const std::string& text, const std::string& path) {
+  json root;
+  try {
+    root = json::parse(text);
+  } catch (const json::parse_error& e) {
+    // e.what() reads "[json.exception.parse_error.101] parse error at line L, column C: ..."
+    std::string what = e.what();
+    auto colon = what.find("parse error");
+    std::string detail = colon == std::string::npos ? what : what.substr(colon);
+    throw InputError(path + ":" + line_col(text, e.byte == 0 ? 0 : e.byte - 1) + ": malformed JSON: " + detail);
+  }
+  Reader r{path};
+  r.only_keys(root, "", {"description", "camera", "materials", "objects", "lights", "sky", "render"});
+
+  Scene s;
+  s.path = path;
+  s.camera = read_camera(r, r.required(root, "", "camera"));
+
+  std::map<std::string, uint32_t> material_index;
+  const json& mats = r.required(root, "", "materials");
+  if (!mats.is_object()) r.fail("materials", "must be an object of named materials");
+  for (auto it = mats.begin(); it != mats.end(); ++it) {
+    material_index[it.key()] = uint32_t(s.materials.size());
+    s.materials.push_back(read_material(r, it.value(), "materials." + it.key(), it.key()));
+  }
+
+  const json& objs = r.required(root, "", "objects");
+  if (!objs.is_array()) r.fail("objects", "must be an array");
+  for (size_t i = 0; i < objs.size(); ++i) {
+    const std::string f = "objects[" + std::to_string(i) + "]";
+    const json& o = objs[i];
+    if (!o.is_object()) r.fail(f, "must be an object");
+    std::string type = r.string(r.required(o, f, "type"), f + ".type");
+    std::string mat = r.string(r.required(o, f, "material"), f + ".material");
+    auto m = material_index.find(mat);
+    if (m == material_index.end()) r.fail(f + ".material", "no material named \"" + mat + "\"");
+    if (type == "sphere") {
+      r.only_keys(o, f, {"type", "center", "radius", "material"});
+      SphereObject sp;
+      sp.center = r.vec3(r.required(o, f, "center"), f + ".center");
+      sp.radius = r.number(r.required(o, f, "radius"), f + ".radius");
+      if (!(sp.radius > 0.0f)) r.fail(f + ".radius", "must be > 0");
+      sp.material = m->second;
+      s.spheres.push_back(sp);
+    } else if (type == "plane") {
+      r.only_keys(o, f, {"type", "normal", "offset", "material"});
+      PlaneObject pl;
+      glm::vec3 n = r.vec3(r.required(o, f, "normal"), f + ".normal");
+      if (!(glm::length(n) > 0.0f)) r.fail(f + ".normal", "must not be zero");
+      pl.normal = glm::normalize(n);
+      pl.offset = optional_number(r, o, f, "offset", 0.0f);
+      pl.material = m->second;
+      s.planes.push_back(pl);
+    } else {
+      r.fail(f + ".type", "must be \"sphere\" or \"plane\", got \"" + type + "\"");
+    }
+  }
+
+  if (root.contains("lights")) {
+    const json& lights = root["lights"];
+    if (!lights.is_array()) r.fail("lights", "must be an array");
+    for (size_t i = 0; i < lights.size(); ++i) {
+      const std::string f = "lights[" + std::to_string(i) + "]";
+      const json& l = lights[i];
+      r.only_keys(l, f, {"type", "center", "radius", "radiance"});
+      std::string type = r.string(r.required(l, f, "type"), f + ".type");
+      if (type != "sphere") r.fail(f + ".type", "must be \"sphere\", got \"" + type + "\"");
+      Material em;
+      em.name = f;
+      em.emissive = true;
+      em.emission = r.vec3_in(r.required(l, f, "radiance"), f + ".radiance", 0.0f, INFINITY);
+      SphereObject sp;
+      sp.center = r.vec3(r.required(l, f, "center"), f + ".center");
+      sp.radius = r.number(r.required(l, f, "radius"), f + ".radius");
+      if (!(sp.radius > 0.0f)) r.fail(f + ".radius", "must be > 0");
+      sp.material = uint32_t(s.materials.size());
+      s.materials.push_back(em);
+      s.spheres.push_back(sp);
+    }
+  }
+
+  s.sky = read_sky(r, r.required(root, "", "sky"));
+  if (root.contains("render")) s.render = read_render(r, root["render"]);
+  return s;
+}
+
+Scene load_scene(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open scene file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) throw InputError(path + ": cannot read scene file");
+  return parse_scene(ss.str(), path);
+}
+
+}  // namespace ag

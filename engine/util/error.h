@@ -1,0 +1,34 @@
+// error.h: the exceptions the engine throws and the exit codes the CLI maps
+// them to. Bad input (a scene file, a flag, an output path) is exit 2; no usable
+// Vulkan device is exit 3; anything else (a failed Vulkan call) is exit 1.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+namespace ag {
+
+enum ExitCode : int {
+  kExitOk = 0,
+  kExitFailure = 1,
+  kExitBadInput = 2,
+  kExitNoDevice = 3,
+  kExitInterrupted = 130,
+};
+
+// Input the user can fix: the message names the file and the field.
+struct InputError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// No Vulkan instance, no device, or no device with what the renderer needs.
+struct DeviceError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// A Vulkan call failed (VK_CHECK), or another internal failure.
+struct VulkanError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+}  // namespace ag

@@ -1,0 +1,68 @@
+// context.h: the Vulkan instance, the chosen physical device, the logical device
+// and its one compute queue. Everything else borrows these handles; the Context
+// outlives every other engine object.
+#pragma once
+
+#include <vulkan/vulkan.h>
+
+#include <atomic>
+#include <string>
+#include <vector>
+
+namespace ag::vk {
+
+struct ContextOptions {
+  std::string device;       // "" = automatic; else an index or a substring of the device name
+  bool validation = false;  // VK_LAYER_KHRONOS_validation with synchronization validation
+};
+
+struct DeviceInfo {
+  uint32_t index = 0;
+  std::string name;
+  std::string type;    // "discrete", "integrated", "cpu", ...
+  std::string driver;  // driver name and info
+  uint32_t api_version = 0;
+  bool usable = false;  // has a compute queue, Vulkan 1.2 and synchronization2
+};
+
+// Lists the physical devices; throws DeviceError when there is no Vulkan at all.
+std::vector<DeviceInfo> list_devices();
+
+class Context {
+ public:
+  explicit Context(const ContextOptions& options);
+  ~Context();
+  Context(const Context&) = delete;
+  Context& operator=(const Context&) = delete;
+
+  VkInstance instance = VK_NULL_HANDLE;
+  VkPhysicalDevice physical = VK_NULL_HANDLE;
+  VkDevice device = VK_NULL_HANDLE;
+  VkQueue queue = VK_NULL_HANDLE;
+  uint32_t queue_family = 0;
+  VkPhysicalDeviceProperties properties{};
+  VkPhysicalDeviceMemoryProperties memory{};
+  std::string driver_info;
+  float timestamp_period_ns = 1.0f;  // 0 when the queue has no timestamps
+  bool validation = false;
+
+  // Validation messages seen so far (warnings and errors); the CLI fails on any.
+  uint32_t validation_messages() const { return messages_.load(); }
+
+  // Core in 1.3, VK_KHR_synchronization2 on 1.2: resolved once here.
+  PFN_vkCmdPipelineBarrier2 cmd_pipeline_barrier2 = nullptr;
+  PFN_vkCmdWriteTimestamp2 cmd_write_timestamp2 = nullptr;
+  PFN_vkQueueSubmit2 queue_submit2 = nullptr;
+
+  uint32_t find_memory_type(uint32_t type_bits, VkMemoryPropertyFlags wanted) const;
+
+ private:
+  static VKAPI_ATTR VkBool32 VKAPI_CALL on_message(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
+                                                   VkDebugUtilsMessageTypeFlagsEXT type,
+                                                   const VkDebugUtilsMessengerCallbackDataEXT* data,
+                                                   void* user);
+  VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
+  std::atomic<uint32_t> messages_{0};
+};
+
+}  // namespace ag::vk

@@ -1,0 +1,38 @@
+// resources.h: buffers and storage images. Plain structs with a create and a
+// destroy function; the owner (the Renderer) destroys them in reverse order
+// after the device is idle, so nothing is freed while a frame may use it.
+#pragma once
+
+#include <vulkan/vulkan.h>
+
+#include <cstddef>
+
+namespace ag::vk {
+
+class Context;
+
+struct Buffer {
+  VkBuffer buffer = VK_NULL_HANDLE;
+  VkDeviceMemory memory = VK_NULL_HANDLE;
+  VkDeviceSize size = 0;
+  void* mapped = nullptr;  // non-null for host-visible buffers (persistently mapped)
+};
+
+// Host-visible, coherent: used for uniforms, scene data and read-back. lavapipe
+// has only such memory, and on a GPU these buffers are small or read once.
+Buffer create_host_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage);
+void destroy(const Context& ctx, Buffer& b);
+
+struct Image {
+  VkImage image = VK_NULL_HANDLE;
+  VkDeviceMemory memory = VK_NULL_HANDLE;
+  VkImageView view = VK_NULL_HANDLE;
+  VkFormat format = VK_FORMAT_UNDEFINED;
+  uint32_t width = 0, height = 0;
+};
+
+// A device-local 2D storage image that can also be copied from (for read-back).
+Image create_storage_image(const Context& ctx, uint32_t width, uint32_t height, VkFormat format);
+void destroy(const Context& ctx, Image& img);
+
+}  // namespace ag::vk

@@ -1,0 +1,158 @@
+#version 460
+// raytrace.comp: one path per sample. Spheres and planes, materials mixing a
+// diffuse, a metal and a dielectric lobe, absorption inside objects, spherical
+// lights that end the path. Writes the mean colour of the pixel's samples and
+// the distance to the camera ray's first hit (sample 0; +inf for the sky).
+#extension GL_GOOGLE_include_directive : require
+
+#include "shared.h"
+#include "random.glsl"
+#include "intersect.glsl"
+#include "scatter.glsl"
+
+layout(local_size_x = kTileX, local_size_y = kTileY) in;
+
+// Scene sizes as constants: llvmpipe unrolls the loops and drops empty ones.
+layout(constant_id = kSpecSphereCount) const uint kSphereCount = 1;
+layout(constant_id = kSpecPlaneCount) const uint kPlaneCount = 1;
+layout(constant_id = kSpecMaxDepth) const uint kMaxDepth = 8;
+layout(constant_id = kSpecSpp) const uint kSpp = 1;
+
+layout(std140, binding = kRtBindingFrame) uniform FrameBlock { FrameUniforms u; };
+layout(std430, binding = kRtBindingSpheres) readonly buffer SphereBlock { Sphere spheres[]; };
+layout(std430, binding = kRtBindingPlanes) readonly buffer PlaneBlock { Plane planes[]; };
+layout(std430, binding = kRtBindingMaterials) readonly buffer MaterialBlock { Material materials[]; };
+layout(binding = kRtBindingColour, rgba32f) uniform writeonly image2D out_colour;
+layout(binding = kRtBindingDistance, r32f) uniform writeonly image2D out_distance;
+
+struct Hit {
+  float t;
+  vec3 p;        // on the surface (re-projected onto it, see closest_hit)
+  vec3 n;        // geometric normal, outward
+  float scale;   // magnitude of the coordinates that produced p, for the spawn offset
+  uint material;
+};
+
+// Nearest hit along the ray; false for the sky.
+bool closest_hit(vec3 o, vec3 d, out Hit h) {
+  h.t = kInfinity;
+  uint best = 0u;
+  bool plane = false;
+  for (uint i = 0u; i < kSphereCount; ++i) {
+    vec4 cr = spheres[i].center_radius;
+    float t = intersect_sphere(o, d, cr.xyz, cr.w, 0.0, h.t);
+    if (t < h.t) {
+      h.t = t;
+      best = i;
+    }
+  }
+  for (uint i = 0u; i < kPlaneCount; ++i) {
+    vec4 nd = planes[i].normal_offset;
+    float t = intersect_plane(o, d, nd.xyz, nd.w, 0.0, h.t);
+    if (t < h.t) {
+      h.t = t;
+      best = i;
+      plane = true;
+    }
+  }
+  if (h.t == kInfinity) return false;
+  vec3 p = o + h.t * d;
+  // Re-project the hit point onto the surface: its error is then that of the
+  // surface's own coordinates, not of the ray's length.
+  if (plane) {
+    vec4 nd = planes[best].normal_offset;
+    h.n = nd.xyz;
+    h.p = p - nd.xyz * (dot(nd.xyz, p) - nd.w);
+    h.scale = max(abs(nd.w), max(max(abs(h.p.x), abs(h.p.y)), abs(h.p.z)));
+    h.material = planes[best].material;
+  } else {
+    vec4 cr = spheres[best].center_radius;
+    h.n = normalize(p - cr.xyz);
+    h.p = cr.xyz + h.n * cr.w;
+    h.scale = max(max(abs(cr.x), abs(cr.y)), abs(cr.z)) + cr.w;
+    h.material = spheres[best].material;
+  }
+  return true;
+}
+
+// Start the next segment a few ulps off the surface, on the side it leaves to,
+// so it cannot hit the surface it starts on. Relative to the coordinate scale,
+// so it works at every scene scale.
+vec3 spawn_origin(Hit h, vec3 n_facing, vec3 dir) {
+  float eps = 2e-6 * max(h.scale, 1e-30);
+  return h.p + (dot(dir, n_facing) > 0.0 ? eps : -eps) * n_facing;
+}
+
+// Beer's law, alpha^d per channel. Written so alpha = 0 and d = 0 are defined
+// (pow(0, 0) and log2(0) are undefined in GLSL).
+vec3 transmittance(vec3 alpha, float d) {
+  vec3 tr = exp2(d * log2(max(alpha, vec3(1e-30))));
+  return (d > 0.0) ? mix(tr, vec3(0.0), lessThanEqual(alpha, vec3(0.0))) : vec3(1.0);
+}
+
+vec3 diffuse_albedo(Material m, vec3 p) {
+  if ((m.flags & kMatChecker) == 0u) return m.diffuse_albedo.rgb;
+  ivec3 cell = ivec3(floor(p / m.checker_albedo.a));
+  return ((cell.x + cell.y + cell.z) & 1) == 0 ? m.diffuse_albedo.rgb : m.checker_albedo.rgb;
+}
+
+vec3 sky_radiance(vec3 d) {
+  if (u.sky_kind == kSkyGradient) return mix(u.sky_a.rgb, u.sky_b.rgb, max(d.y, 0.0));
+  return u.sky_a.rgb;
+}
+
+vec3 trace_path(vec3 o, vec3 d, inout uint rng, out float first_t) {
+  vec3 radiance = vec3(0.0);
+  vec3 throughput = vec3(1.0);
+  first_t = kInfinity;
+  for (uint depth = 0u; depth < kMaxDepth; ++depth) {
+    Hit h;
+    if (!closest_hit(o, d, h)) {
+      radiance += throughput * sky_radiance(d);
+      break;
+    }
+    if (depth == 0u) first_t = h.t;
+    Material m = materials[h.material];
+    bool entering = dot(d, h.n) < 0.0;
+    vec3 n = entering ? h.n : -h.n;
+    // A segment that ends on a back face travelled inside that object.
+    if (!entering) throughput *= transmittance(m.absorption.rgb, h.t);
+    if ((m.flags & kMatEmissive) != 0u) {
+      radiance += throughput * m.emission.rgb;
+      break;
+    }
+    float lobe = rng_next(rng);
+    vec3 next;
+    if (lobe < m.diffuse_albedo.a) {
+      scatter_diffuse(n, diffuse_albedo(m, h.p), rng, next, throughput);
+    } else if (lobe < m.diffuse_albedo.a + m.metal_albedo.a) {
+      if (!scatter_metal(d, n, m.metal_albedo.rgb, m.fuzz, rng, next, throughput)) break;
+    } else {
+      scatter_dielectric(d, n, entering, m.ior, rng, next, throughput);
+    }
+    o = spawn_origin(h, n, next);
+    d = next;
+  }
+  return radiance;
+}
+
+void main() {
+  uvec2 pix = gl_GlobalInvocationID.xy;
+  if (pix.x >= u.width || pix.y >= u.height) return;
+  vec2 size = vec2(u.width, u.height);
+  uint pixel_index = pix.y * u.width + pix.x;
+  vec3 sum = vec3(0.0);
+  float distance = kInfinity;
+  for (uint s = 0u; s < kSpp; ++s) {
+    uint rng = rng_init(u.seed, u.frame, pixel_index, s);
+    // Box filter: a uniform position inside the pixel.
+    vec2 jitter = vec2(rng_next(rng), rng_next(rng));
+    vec2 uv = (vec2(pix) + jitter) / size;
+    vec3 dir = normalize(u.cam_top_left.xyz + uv.x * u.cam_horizontal.xyz + uv.y * u.cam_vertical.xyz);
+    float t;
+    sum += trace_path(u.cam_origin.xyz, dir, rng, t);
+    if (s == 0u) distance = t;
+  }
+  imageStore(out_colour, ivec2(pix), vec4(sum / float(kSpp), 1.0));
+  imageStore(out_distance, ivec2(pix), vec4(distance));
+}

@@ -1,0 +1,47 @@
+#include "cli_common.h"
+
+#include <cstdio>
+#include <regex>
+
+#include "util/error.h"
+
+namespace ag::cli {
+
+void add_device_flags(CLI::App* cmd, DeviceFlags& flags) {
+  cmd->add_option("--device", flags.device, "Vulkan device: an index or a name substring (see 'afterglow devices')");
+  cmd->add_flag("--validation", flags.validation,
+                "enable VK_LAYER_KHRONOS_validation with synchronization validation; exit 1 on any message");
+}
+
+void parse_size(const std::string& flag, const std::string& text, uint32_t& width, uint32_t& height) {
+  static const std::regex re("^([0-9]{1,9})x([0-9]{1,9})$");
+  std::smatch m;
+  if (!std::regex_match(text, m, re)) throw InputError(flag + ": expected WIDTHxHEIGHT, got \"" + text + "\"");
+  unsigned long w = std::stoul(m[1]), h = std::stoul(m[2]);
+  if (w == 0 || h == 0) throw InputError(flag + ": width and height must be at least 1, got \"" + text + "\"");
+  width = uint32_t(w);
+  height = uint32_t(h);
+}
+
+int run_guarded(const std::function<int()>& body) {
+  try {
+    return body();
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "afterglow: %s\n", e.what());
+    return kExitBadInput;
+  } catch (const DeviceError& e) {
+    std::fprintf(stderr, "afterglow: %s\n", e.what());
+    return kExitNoDevice;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "afterglow: %s\n", e.what());
+    return kExitFailure;
+  }
+}
+
+int validation_status(const vk::Context& ctx) {
+  if (!ctx.validation || ctx.validation_messages() == 0) return kExitOk;
+  std::fprintf(stderr, "afterglow: %u validation message(s) logged\n", ctx.validation_messages());
+  return kExitFailure;
+}
+
+}  // namespace ag::cli
