@@ -53,6 +53,7 @@ add_library(afterglow_engine STATIC
   engine/vk/pipeline.cpp
   engine/vk/timer.cpp
   engine/scene/loader.cpp
+  engine/scene/features.cpp
   engine/camera/camera.cpp
   engine/render/raytrace_stage.cpp
   engine/render/tonemap_stage.cpp

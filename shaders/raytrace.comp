@@ -17,11 +17,12 @@ layout(constant_id = kSpecSphereCount) const uint kSphereCount = 1;
 layout(constant_id = kSpecPlaneCount) const uint kPlaneCount = 1;
 layout(constant_id = kSpecMaxDepth) const uint kMaxDepth = 8;
 layout(constant_id = kSpecSpp) const uint kSpp = 1;
+layout(constant_id = kSpecFeatures) const uint kFeatures = kFeatureAll;
+
+bool has(uint feature) { return (kFeatures & feature) != 0u; }
 
 layout(std140, binding = kRtBindingFrame) uniform FrameBlock { FrameUniforms u; };
-layout(std430, binding = kRtBindingSpheres) readonly buffer SphereBlock { Sphere spheres[]; };
-layout(std430, binding = kRtBindingPlanes) readonly buffer PlaneBlock { Plane planes[]; };
-layout(std430, binding = kRtBindingMaterials) readonly buffer MaterialBlock { Material materials[]; };
+layout(std140, binding = kRtBindingScene) uniform SceneBlock { SceneUniforms scene; };
 layout(binding = kRtBindingColour, rgba32f) uniform writeonly image2D out_colour;
 layout(binding = kRtBindingDistance, r32f) uniform writeonly image2D out_distance;
 
@@ -33,45 +34,47 @@ struct Hit {
   uint material;
 };
 
-// Nearest hit along the ray; false for the sky.
+// Nearest hit along the ray; false for the sky. The winning object's data is
+// carried out of the loop in registers: reading it afterwards by the (per-lane
+// different) index would make llvmpipe gather it lane by lane.
 bool closest_hit(vec3 o, vec3 d, out Hit h) {
   h.t = kInfinity;
-  uint best = 0u;
+  vec4 best_cr = vec4(0.0);
+  uint best_material = 0u;
   bool plane = false;
   for (uint i = 0u; i < kSphereCount; ++i) {
-    vec4 cr = spheres[i].center_radius;
+    vec4 cr = scene.spheres[i].center_radius;
+    uint material = scene.spheres[i].material;
     float t = intersect_sphere(o, d, cr.xyz, cr.w, 0.0, h.t);
     if (t < h.t) {
       h.t = t;
-      best = i;
+      best_cr = cr;
+      best_material = material;
     }
   }
   for (uint i = 0u; i < kPlaneCount; ++i) {
-    vec4 nd = planes[i].normal_offset;
+    vec4 nd = scene.planes[i].normal_offset;
+    uint material = scene.planes[i].material;
     float t = intersect_plane(o, d, nd.xyz, nd.w, 0.0, h.t);
     if (t < h.t) {
       h.t = t;
-      best = i;
+      best_cr = nd;
+      best_material = material;
       plane = true;
     }
   }
   if (h.t == kInfinity) return false;
+  h.material = best_material;
   vec3 p = o + h.t * d;
   // Re-project the hit point onto the surface: its error is then that of the
   // surface's own coordinates, not of the ray's length.
-  if (plane) {
-    vec4 nd = planes[best].normal_offset;
-    h.n = nd.xyz;
-    h.p = p - nd.xyz * (dot(nd.xyz, p) - nd.w);
-    h.scale = max(abs(nd.w), max(max(abs(h.p.x), abs(h.p.y)), abs(h.p.z)));
-    h.material = planes[best].material;
-  } else {
-    vec4 cr = spheres[best].center_radius;
-    h.n = normalize(p - cr.xyz);
-    h.p = cr.xyz + h.n * cr.w;
-    h.scale = max(max(abs(cr.x), abs(cr.y)), abs(cr.z)) + cr.w;
-    h.material = spheres[best].material;
-  }
+  vec3 n_sphere = normalize(p - best_cr.xyz);
+  vec3 p_plane = p - best_cr.xyz * (dot(best_cr.xyz, p) - best_cr.w);
+  float max_p = max(max(abs(p.x), abs(p.y)), abs(p.z));
+  h.n = plane ? best_cr.xyz : n_sphere;
+  h.p = plane ? p_plane : best_cr.xyz + n_sphere * best_cr.w;
+  h.scale = plane ? max(abs(best_cr.w), max_p)
+                  : max(max(abs(best_cr.x), abs(best_cr.y)), abs(best_cr.z)) + best_cr.w;
   return true;
 }
 
@@ -91,13 +94,13 @@ vec3 transmittance(vec3 alpha, float d) {
 }
 
 vec3 diffuse_albedo(Material m, vec3 p) {
-  if ((m.flags & kMatChecker) == 0u) return m.diffuse_albedo.rgb;
+  if (!has(kFeatureChecker) || (m.flags & kMatChecker) == 0u) return m.diffuse_albedo.rgb;
   ivec3 cell = ivec3(floor(p / m.checker_albedo.a));
   return ((cell.x + cell.y + cell.z) & 1) == 0 ? m.diffuse_albedo.rgb : m.checker_albedo.rgb;
 }
 
 vec3 sky_radiance(vec3 d) {
-  if (u.sky_kind == kSkyGradient) return mix(u.sky_a.rgb, u.sky_b.rgb, max(d.y, 0.0));
+  if (has(kFeatureSkyGradient) && u.sky_kind == kSkyGradient) return mix(u.sky_a.rgb, u.sky_b.rgb, max(d.y, 0.0));
   return u.sky_a.rgb;
 }
 
@@ -112,23 +115,26 @@ vec3 trace_path(vec3 o, vec3 d, inout uint rng, out float first_t) {
       break;
     }
     if (depth == 0u) first_t = h.t;
-    Material m = materials[h.material];
+    Material m = scene.materials[h.material];
     bool entering = dot(d, h.n) < 0.0;
     vec3 n = entering ? h.n : -h.n;
     // A segment that ends on a back face travelled inside that object.
-    if (!entering) throughput *= transmittance(m.absorption.rgb, h.t);
-    if ((m.flags & kMatEmissive) != 0u) {
+    if (has(kFeatureAbsorption) && !entering) throughput *= transmittance(m.absorption.rgb, h.t);
+    if (has(kFeatureEmitter) && (m.flags & kMatEmissive) != 0u) {
       radiance += throughput * m.emission.rgb;
       break;
     }
     float lobe = rng_next(rng);
     vec3 next;
-    if (lobe < m.diffuse_albedo.a) {
+    if (has(kFeatureDiffuse) && lobe < m.diffuse_albedo.a) {
       scatter_diffuse(n, diffuse_albedo(m, h.p), rng, next, throughput);
-    } else if (lobe < m.diffuse_albedo.a + m.metal_albedo.a) {
-      if (!scatter_metal(d, n, m.metal_albedo.rgb, m.fuzz, rng, next, throughput)) break;
-    } else {
+    } else if (has(kFeatureMetal) && lobe < m.diffuse_albedo.a + m.metal_albedo.a) {
+      float fuzz = has(kFeatureFuzz) ? m.fuzz : 0.0;
+      if (!scatter_metal(d, n, m.metal_albedo.rgb, fuzz, rng, next, throughput)) break;
+    } else if (has(kFeatureDielectric)) {
       scatter_dielectric(d, n, entering, m.ior, rng, next, throughput);
+    } else {
+      break;  // unreachable: every material has a lobe the mask contains
     }
     o = spawn_origin(h, n, next);
     d = next;

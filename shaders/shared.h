@@ -25,11 +25,18 @@ AG_CONST kTileY = 8;
 
 // Descriptor set 0 of the raytrace stage.
 AG_CONST kRtBindingFrame = 0;     // uniform FrameUniforms
-AG_CONST kRtBindingSpheres = 1;   // storage Sphere[]
-AG_CONST kRtBindingPlanes = 2;    // storage Plane[]
-AG_CONST kRtBindingMaterials = 3; // storage Material[]
-AG_CONST kRtBindingColour = 4;    // storage image rgba32f, written
-AG_CONST kRtBindingDistance = 5;  // storage image r32f, written
+AG_CONST kRtBindingScene = 1;     // uniform SceneUniforms
+AG_CONST kRtBindingColour = 2;    // storage image rgba32f, written
+AG_CONST kRtBindingDistance = 3;  // storage image r32f, written
+
+// The scene lives in a uniform buffer, not a storage buffer: llvmpipe reads a
+// storage buffer lane by lane whenever some lanes are inactive (inside the
+// divergent path loop, always), but reads a uniform at a uniform offset once
+// for all lanes. Fixed maxima keep the block within the 16 KiB every device
+// offers (maxUniformBufferRange).
+AG_CONST kMaxSpheres = 128;
+AG_CONST kMaxPlanes = 16;
+AG_CONST kMaxMaterials = 64;
 
 // Descriptor set 0 of the tonemap stage.
 AG_CONST kTmBindingFrame = 0;     // uniform FrameUniforms
@@ -42,6 +49,21 @@ AG_CONST kSpecSphereCount = 0;
 AG_CONST kSpecPlaneCount = 1;
 AG_CONST kSpecMaxDepth = 2;
 AG_CONST kSpecSpp = 3;
+AG_CONST kSpecFeatures = 4;  // a mask of kFeature* bits
+
+// Features a scene may use. llvmpipe runs both sides of every branch across
+// its SIMD lanes (it never skips a branch no lane takes), so the code of an
+// absent feature costs as much as a used one; the pipeline is specialised with
+// the scene's mask and the compiler drops the rest.
+AG_CONST kFeatureDiffuse = 1u;
+AG_CONST kFeatureMetal = 2u;
+AG_CONST kFeatureFuzz = 4u;
+AG_CONST kFeatureDielectric = 8u;
+AG_CONST kFeatureAbsorption = 16u;
+AG_CONST kFeatureChecker = 32u;
+AG_CONST kFeatureSkyGradient = 64u;
+AG_CONST kFeatureEmitter = 128u;
+AG_CONST kFeatureAll = 255u;
 
 // Material flags (Material.flags).
 AG_CONST kMatChecker = 1u;   // diffuse albedo is a 3D checkerboard of albedo / albedo2
@@ -77,6 +99,12 @@ struct Material {
   uint pad0;
 };
 
+struct SceneUniforms {
+  Sphere spheres[kMaxSpheres];
+  Plane planes[kMaxPlanes];
+  Material materials[kMaxMaterials];
+};
+
 struct FrameUniforms {
   vec4 cam_origin;       // xyz camera position
   vec4 cam_top_left;     // direction (unnormalised) to the image corner at pixel (0, 0), top-left
@@ -98,6 +126,7 @@ static_assert(sizeof(Sphere) == 32);
 static_assert(sizeof(Plane) == 32);
 static_assert(sizeof(Material) == 96);
 static_assert(sizeof(FrameUniforms) == 128);
+static_assert(sizeof(SceneUniforms) <= 16384);
 }  // namespace ag::gpu
 #undef AG_CONST
 #endif

@@ -1,4 +1,5 @@
 // afterglow render SCENE: a headless batch render to EXR and/or PNG.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <memory>
@@ -21,6 +22,7 @@ struct RenderFlags {
   std::string size;
   std::optional<uint32_t> spp, max_depth, seed;
   std::optional<float> exposure;
+  uint32_t frames = 1;
   std::vector<std::string> outputs;
   bool stats = false;
   DeviceFlags device;
@@ -74,8 +76,13 @@ int run_render(RenderFlags& f) {
   vk::Context ctx(f.device.options());
   Renderer renderer(ctx, scene, settings);
   auto t0 = std::chrono::steady_clock::now();
-  renderer.submit_frame(pose_from(scene.camera), 0, true);
-  FrameStats stats = renderer.finish();
+  std::vector<FrameStats> all;
+  for (uint32_t i = 0; i < f.frames; ++i) {
+    renderer.submit_frame(pose_from(scene.camera), i, i + 1 == f.frames);
+    for (const auto& st : renderer.take_finished()) all.push_back(st);
+  }
+  renderer.finish();
+  for (const auto& st : renderer.take_finished()) all.push_back(st);
   double wall_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   FrameImages images = renderer.read_back();
 
@@ -90,12 +97,20 @@ int run_render(RenderFlags& f) {
     std::printf("device: %s (%s)\n", ctx.properties.deviceName, ctx.driver_info.c_str());
     std::printf("size: %ux%u, spp %u, max depth %u\n", settings.width, settings.height, settings.spp,
                 settings.max_depth);
+    // The first frame pays one-off costs (first touch of the images, lazy
+    // driver work): with more than one frame it is left out of the median.
+    size_t first = all.size() > 1 ? 1 : 0;
+    std::printf("GPU ms per stage, median of %zu frame(s):\n", all.size() - first);
     for (uint32_t s = 0; s < kStageCount; ++s) {
-      if (stats.stage_ms[s] < 0) continue;
-      std::printf("%-10s %9.3f ms", stage_name(s), stats.stage_ms[s]);
+      std::vector<double> ms;
+      for (size_t i = first; i < all.size(); ++i)
+        if (all[i].stage_ms[s] >= 0) ms.push_back(all[i].stage_ms[s]);
+      if (ms.empty()) continue;
+      std::sort(ms.begin(), ms.end());
+      double med = ms[ms.size() / 2];
+      std::printf("%-10s %9.3f ms", stage_name(s), med);
       if (s == kStageRaytrace)
-        std::printf("  %.2f Msamples/s",
-                    double(settings.width) * settings.height * settings.spp / (stats.stage_ms[s] * 1e3));
+        std::printf("  %.2f Msamples/s", double(settings.width) * settings.height * settings.spp / (med * 1e3));
       std::printf("\n");
     }
     std::printf("frame wall %9.3f ms\n", wall_ms);
@@ -117,6 +132,7 @@ void add_render_command(CLI::App& app, std::function<int()>& action) {
   cmd->add_option("--out", flags->outputs,
                   "output file, .exr (linear RGB + Z distance) or .png (tonemapped sRGB); repeatable "
                   "(default: out/SCENE.exr and out/SCENE.png)");
+  cmd->add_option("--frames", flags->frames, "frames to render; the last one is written")->check(CLI::Range(1u, 1u << 30));
   cmd->add_flag("--stats", flags->stats, "print each stage's GPU time and the raytrace stage's Msamples/s");
   add_device_flags(cmd, flags->device);
   cmd->callback([flags, &action] {

@@ -1,8 +1,8 @@
 #include "render/raytrace_stage.h"
 
-#include <algorithm>
 #include <cstring>
 
+#include "scene/features.h"
 #include "shared.h"
 #include "vk/check.h"
 #include "vk/context.h"
@@ -23,38 +23,29 @@ gpu::Material to_gpu(const Material& m) {
   return g;
 }
 
-// Storage buffers may not be empty: a scene without planes still gets one
-// (unused) element; the loop count comes from the specialisation constant.
-template <typename T>
-vk::Buffer upload(const vk::Context& ctx, const std::vector<T>& items) {
-  vk::Buffer b = vk::create_host_buffer(ctx, std::max<size_t>(1, items.size()) * sizeof(T),
-                                        VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
-  std::memset(b.mapped, 0, b.size);
-  if (!items.empty()) std::memcpy(b.mapped, items.data(), items.size() * sizeof(T));
-  return b;
-}
-
 }  // namespace
 
 RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, const RenderSettings& s,
                                     VkDescriptorPool pool, const std::vector<VkBuffer>& frame_uniforms,
                                     const vk::Image& colour, const vk::Image& distance) {
   RaytraceStage st;
-  std::vector<gpu::Sphere> spheres;
-  for (const auto& sp : scene.spheres) spheres.push_back({glm::vec4(sp.center, sp.radius), sp.material, 0, 0, 0});
-  std::vector<gpu::Plane> planes;
-  for (const auto& pl : scene.planes) planes.push_back({glm::vec4(pl.normal, pl.offset), pl.material, 0, 0, 0});
-  std::vector<gpu::Material> materials;
-  for (const auto& m : scene.materials) materials.push_back(to_gpu(m));
-  st.spheres = upload(ctx, spheres);
-  st.planes = upload(ctx, planes);
-  st.materials = upload(ctx, materials);
+  // The loader caps the counts at the block's sizes.
+  st.scene = vk::create_host_buffer(ctx, sizeof(gpu::SceneUniforms), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
+  auto* block = static_cast<gpu::SceneUniforms*>(st.scene.mapped);
+  std::memset(block, 0, sizeof(*block));
+  for (size_t i = 0; i < scene.spheres.size(); ++i) {
+    const auto& sp = scene.spheres[i];
+    block->spheres[i] = {glm::vec4(sp.center, sp.radius), sp.material, 0, 0, 0};
+  }
+  for (size_t i = 0; i < scene.planes.size(); ++i) {
+    const auto& pl = scene.planes[i];
+    block->planes[i] = {glm::vec4(pl.normal, pl.offset), pl.material, 0, 0, 0};
+  }
+  for (size_t i = 0; i < scene.materials.size(); ++i) block->materials[i] = to_gpu(scene.materials[i]);
 
   const std::vector<VkDescriptorType> bindings = {
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kRtBindingFrame
-      VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kRtBindingSpheres
-      VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kRtBindingPlanes
-      VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kRtBindingMaterials
+      VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kRtBindingScene
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kRtBindingColour
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kRtBindingDistance
   };
@@ -63,6 +54,7 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
       {gpu::kSpecPlaneCount, uint32_t(scene.planes.size())},
       {gpu::kSpecMaxDepth, s.max_depth},
       {gpu::kSpecSpp, s.spp},
+      {gpu::kSpecFeatures, s.generic ? gpu::kFeatureAll : scene_features(scene)},
   };
   st.pipeline = vk::create_compute_pipeline(ctx, "raytrace.comp.spv", bindings, spec);
 
@@ -71,9 +63,7 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
     vk::write_descriptors(ctx, st.sets[i],
                           {
                               {gpu::kRtBindingFrame, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, frame_uniforms[i]},
-                              {gpu::kRtBindingSpheres, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, st.spheres.buffer},
-                              {gpu::kRtBindingPlanes, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, st.planes.buffer},
-                              {gpu::kRtBindingMaterials, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, st.materials.buffer},
+                              {gpu::kRtBindingScene, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, st.scene.buffer},
                               {gpu::kRtBindingColour, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, colour.view},
                               {gpu::kRtBindingDistance, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE,
                                distance.view},
@@ -89,9 +79,7 @@ void record_raytrace(VkCommandBuffer cmd, const RaytraceStage& st, uint32_t slot
 
 void destroy(const vk::Context& ctx, RaytraceStage& st) {
   vk::destroy(ctx, st.pipeline);
-  vk::destroy(ctx, st.materials);
-  vk::destroy(ctx, st.planes);
-  vk::destroy(ctx, st.spheres);
+  vk::destroy(ctx, st.scene);
   st.sets.clear();  // freed with their pool
 }
 

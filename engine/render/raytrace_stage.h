@@ -15,7 +15,7 @@ namespace ag {
 
 struct RaytraceStage {
   vk::ComputePipeline pipeline;
-  vk::Buffer spheres, planes, materials;  // scene data, written once
+  vk::Buffer scene;                       // SceneUniforms, written once
   std::vector<VkDescriptorSet> sets;      // one per frame slot
 };
 

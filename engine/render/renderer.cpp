@@ -201,7 +201,8 @@ FrameStats Renderer::wait(Slot& slot) {
   stats.frame = slot.frame;
   auto ms = vk::read_ms(ctx_, slot.timer, std::vector<bool>(slot.recorded.begin(), slot.recorded.end()));
   for (uint32_t s = 0; s < kStageCount; ++s) stats.stage_ms[s] = ms[s];
-  if (stats.frame >= last_stats_.frame || last_stats_.stage_ms[kStageRaytrace] < 0) last_stats_ = stats;
+  last_stats_ = stats;
+  finished_.push_back(stats);
   return stats;
 }
 
@@ -229,6 +230,12 @@ FrameStats Renderer::finish() {
   // Oldest first, so last_stats_ ends on the newest frame.
   for (uint32_t i = 0; i < kFrameSlots; ++i) wait(slots_[(next_slot_ + i) % kFrameSlots]);
   return last_stats_;
+}
+
+std::vector<FrameStats> Renderer::take_finished() {
+  std::vector<FrameStats> out;
+  out.swap(finished_);
+  return out;
 }
 
 FrameImages Renderer::read_back() const {

@@ -55,6 +55,8 @@ class Renderer {
 
   // Waits for every submitted frame; the stats of the last one.
   FrameStats finish();
+  // Stats of the frames finished since the last call, oldest first.
+  std::vector<FrameStats> take_finished();
   FrameImages read_back() const;
 
   const RenderSettings& settings() const { return settings_; }
@@ -82,6 +84,7 @@ class Renderer {
   std::array<Slot, kFrameSlots> slots_;
   uint32_t next_slot_ = 0;
   FrameStats last_stats_;
+  std::vector<FrameStats> finished_;
 
   vk::Image colour_;    // rgba32f, raytrace output
   vk::Image distance_;  // r32f, raytrace output

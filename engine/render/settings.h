@@ -13,6 +13,7 @@ struct RenderSettings {
   uint32_t seed = 0;
   float exposure = 0.0f;   // stops
   bool tonemap = true;     // record the tonemap stage (only needed for PNG / display)
+  bool generic = false;    // the all-features raytrace pipeline instead of the scene's specialisation
 };
 
 enum Stage : uint32_t { kStageRaytrace = 0, kStageAccumulate = 1, kStageTonemap = 2, kStageCount = 3 };

@@ -7,6 +7,7 @@
 #include <set>
 #include <sstream>
 
+#include "shared.h"
 #include "util/error.h"
 
 namespace ag {
@@ -287,6 +288,13 @@ Scene parse_scene(const std::string& text, const std::string& path) {
       s.spheres.push_back(sp);
     }
   }
+
+  // The raytrace stage keeps the scene in one uniform block of fixed size.
+  if (s.spheres.size() > gpu::kMaxSpheres)
+    r.fail("objects", "at most " + std::to_string(gpu::kMaxSpheres) + " spheres, lights included");
+  if (s.planes.size() > gpu::kMaxPlanes) r.fail("objects", "at most " + std::to_string(gpu::kMaxPlanes) + " planes");
+  if (s.materials.size() > gpu::kMaxMaterials)
+    r.fail("materials", "at most " + std::to_string(gpu::kMaxMaterials) + " materials, one per light included");
 
   s.sky = read_sky(r, r.required(root, "", "sky"));
   if (root.contains("render")) s.render = read_render(r, root["render"]);

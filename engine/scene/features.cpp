@@ -1,0 +1,44 @@
+#include "scene/features.h"
+
+#include "shared.h"
+
+namespace ag {
+
+uint32_t scene_features(const Scene& scene) {
+  uint32_t f = 0;
+  // Only materials some object uses count.
+  std::vector<bool> used(scene.materials.size(), false);
+  for (const auto& s : scene.spheres) used[s.material] = true;
+  for (const auto& p : scene.planes) used[p.material] = true;
+  for (size_t i = 0; i < scene.materials.size(); ++i) {
+    if (!used[i]) continue;
+    const Material& m = scene.materials[i];
+    if (m.emissive) {
+      f |= gpu::kFeatureEmitter;
+      continue;
+    }
+    if (m.w_diffuse > 0) f |= gpu::kFeatureDiffuse;
+    if (m.w_diffuse > 0 && m.checker) f |= gpu::kFeatureChecker;
+    if (m.w_metal > 0) f |= gpu::kFeatureMetal;
+    if (m.w_metal > 0 && m.fuzz > 0) f |= gpu::kFeatureFuzz;
+    if (m.w_dielectric > 0) f |= gpu::kFeatureDielectric;
+    if (m.absorption != glm::vec3(1.0f)) f |= gpu::kFeatureAbsorption;
+  }
+  if (scene.sky.kind == SkyKind::kGradient) f |= gpu::kFeatureSkyGradient;
+  return f;
+}
+
+std::string describe_features(uint32_t mask) {
+  static const std::pair<uint32_t, const char*> names[] = {
+      {gpu::kFeatureDiffuse, "diffuse"},         {gpu::kFeatureMetal, "metal"},
+      {gpu::kFeatureFuzz, "fuzz"},               {gpu::kFeatureDielectric, "dielectric"},
+      {gpu::kFeatureAbsorption, "absorption"},   {gpu::kFeatureChecker, "checker"},
+      {gpu::kFeatureSkyGradient, "sky-gradient"}, {gpu::kFeatureEmitter, "emitter"},
+  };
+  std::string out;
+  for (const auto& [bit, name] : names)
+    if (mask & bit) out += (out.empty() ? "" : " ") + std::string(name);
+  return out.empty() ? "none" : out;
+}
+
+}  // namespace ag

@@ -1,0 +1,15 @@
+// features.h: the feature mask a scene needs (shared.h's kFeature* bits). The
+// raytrace pipeline is specialised with it so absent features cost nothing.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "scene/scene.h"
+
+namespace ag {
+
+uint32_t scene_features(const Scene& scene);
+std::string describe_features(uint32_t mask);  // "diffuse metal dielectric ..."
+
+}  // namespace ag
