@@ -1,1 +1,22 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+add_library(afterglow_test_helpers STATIC render_helpers.cpp)
+target_link_libraries(afterglow_test_helpers PUBLIC afterglow_engine GTest::gtest GTest::gtest_main)
+
+function(afterglow_test name)
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE afterglow_test_helpers)
+  target_compile_definitions(${name} PRIVATE
+    AFTERGLOW_BIN="$<TARGET_FILE:afterglow>"
+    AFTERGLOW_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endfunction()
+
+afterglow_test(test_render_analytic)
+# The same analytic renders again under the validation layer with
+# synchronization validation: any message fails the test.
+gtest_discover_tests(test_render_analytic TEST_PREFIX "validation." DISCOVERY_TIMEOUT 60
+  PROPERTIES TIMEOUT 300 ENVIRONMENT "AFTERGLOW_TEST_VALIDATION=1")
+afterglow_test(test_scene_loader)
+afterglow_test(test_cli)

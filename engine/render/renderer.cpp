@@ -38,7 +38,7 @@ void copy_image_to_buffer(VkCommandBuffer cmd, const vk::Image& img, const vk::B
   VkBufferImageCopy region{};
   region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
   region.imageExtent = {img.width, img.height, 1};
-  vkCmdCopyImageToBuffer(cmd, img.image, kGeneral, buf.buffer, 1, &region);
+  vkCmdCopyImageToBuffer(cmd, img.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, buf.buffer, 1, &region);
 }
 
 }  // namespace
@@ -176,16 +176,26 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback) {
   }
 
   if (readback) {
-    // The copies read what the compute stages wrote; the host reads the copies.
+    // The copies read what the compute stages wrote, in the layout made for
+    // copies; afterwards the images return to GENERAL for the next frame.
+    const auto src = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
+    const uint32_t n = settings_.tonemap ? 3 : 2;
     vk::ImageBarrier before_copy[] = {
-        {colour_.image, compute, write, copy, copy_read, kGeneral, kGeneral},
-        {distance_.image, compute, write, copy, copy_read, kGeneral, kGeneral},
-        {ldr_.image, compute, write, copy, copy_read, kGeneral, kGeneral},
+        {colour_.image, compute, write, copy, copy_read, kGeneral, src},
+        {distance_.image, compute, write, copy, copy_read, kGeneral, src},
+        {ldr_.image, compute, write, copy, copy_read, kGeneral, src},
     };
-    vk::image_barriers(ctx_, cmd, before_copy, settings_.tonemap ? 3 : 2);
+    vk::image_barriers(ctx_, cmd, before_copy, n);
     copy_image_to_buffer(cmd, colour_, readback_colour_);
     copy_image_to_buffer(cmd, distance_, readback_distance_);
     if (settings_.tonemap) copy_image_to_buffer(cmd, ldr_, readback_ldr_);
+    vk::ImageBarrier after_copy[] = {
+        {colour_.image, copy, copy_read, compute, read | write, src, kGeneral},
+        {distance_.image, copy, copy_read, compute, read | write, src, kGeneral},
+        {ldr_.image, copy, copy_read, compute, read | write, src, kGeneral},
+    };
+    vk::image_barriers(ctx_, cmd, after_copy, n);
+    // The host reads the buffers once the frame's fence has signalled.
     vk::memory_barrier(ctx_, cmd, copy, VK_ACCESS_2_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_2_HOST_BIT,
                        VK_ACCESS_2_HOST_READ_BIT);
   }

@@ -218,6 +218,12 @@ Scene parse_scene(const std::string& text, const std::string& path) {
     auto colon = what.find("parse error");
     std::string detail = colon == std::string::npos ? what : what.substr(colon);
     throw InputError(path + ":" + line_col(text, e.byte == 0 ? 0 : e.byte - 1) + ": malformed JSON: " + detail);
+  } catch (const json::out_of_range& e) {
+    // The parser's only range error: a number too large for a double (1e999).
+    std::string what = e.what();
+    auto at = what.find("] ");
+    throw InputError(path + ": malformed JSON: " + (at == std::string::npos ? what : what.substr(at + 2)) +
+                     " (numbers must be finite)");
   }
   Reader r{path};
   r.only_keys(root, "", {"description", "camera", "materials", "objects", "lights", "sky", "render"});

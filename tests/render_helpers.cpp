@@ -1,0 +1,45 @@
+#include "render_helpers.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+
+namespace ag::test {
+
+vk::Context& context() {
+  static std::unique_ptr<vk::Context> ctx = [] {
+    vk::ContextOptions o;
+    o.validation = std::getenv("AFTERGLOW_TEST_VALIDATION") != nullptr;
+    return std::make_unique<vk::Context>(o);
+  }();
+  return *ctx;
+}
+
+Rendered render_json(const std::string& json, uint32_t width, uint32_t height, uint32_t spp, uint32_t max_depth,
+                     uint32_t seed, uint32_t frames) {
+  Rendered r;
+  r.scene = parse_scene(json, "test-scene.json");
+  RenderSettings s;
+  s.width = width;
+  s.height = height;
+  s.spp = spp;
+  s.max_depth = max_depth;
+  s.seed = seed;
+  Renderer renderer(context(), r.scene, s);
+  for (uint32_t f = 0; f < frames; ++f) renderer.submit_frame(pose_from(r.scene.camera), f, f + 1 == frames);
+  renderer.finish();
+  r.images = renderer.read_back();
+  // Under AFTERGLOW_TEST_VALIDATION every render must leave the layer silent.
+  EXPECT_EQ(context().validation_messages(), 0u) << "validation messages were logged (see stderr)";
+  return r;
+}
+
+double mean_channel(const FrameImages& img, int channel, uint32_t x0, uint32_t y0, uint32_t x1, uint32_t y1) {
+  double sum = 0;
+  size_t n = 0;
+  for (uint32_t y = y0; y < y1; ++y)
+    for (uint32_t x = x0; x < x1; ++x, ++n) sum += img.colour[4 * (size_t(y) * img.width + x) + channel];
+  return n ? sum / double(n) : 0.0;
+}
+
+}  // namespace ag::test

@@ -1,0 +1,219 @@
+// The afterglow executable as a user runs it: exit codes, one-line errors that
+// name the file and the field, and no output file after any failure.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "io/image_io.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int code;
+  std::string out, err;
+};
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("afterglow-cli-" + std::to_string(::getpid()) + "-" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+
+  std::string write(const std::string& name, const std::string& text) const {
+    std::ofstream(path(name)) << text;
+    return path(name);
+  }
+
+  Result run(const std::string& args, const std::string& env = "") const {
+    std::string cmd = env + " " AFTERGLOW_BIN " " + args + " >" + path("stdout.txt") + " 2>" + path("stderr.txt");
+    int status = std::system(cmd.c_str());
+    Result r{WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(path("stdout.txt")), slurp(path("stderr.txt"))};
+    fs::remove(path("stdout.txt"));
+    fs::remove(path("stderr.txt"));
+    return r;
+  }
+
+  static std::string slurp(const std::string& p) {
+    std::ifstream in(p);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  }
+
+  // Only what the test wrote itself is left in the folder: no output, no temporary.
+  void expect_no_outputs(std::initializer_list<std::string> keep = {}) const {
+    for (const auto& e : fs::directory_iterator(dir_)) {
+      std::string name = e.path().filename().string();
+      bool kept = name.rfind("scene", 0) == 0 || name == "a-file";
+      for (const auto& k : keep) kept |= name == k;
+      EXPECT_TRUE(kept) << "left behind: " << name;
+    }
+  }
+
+  // Bad input: exit 2, one line on stderr naming each part, nothing written.
+  void expect_bad_input(const std::string& args, std::initializer_list<const char*> parts) const {
+    Result r = run(args);
+    EXPECT_EQ(r.code, 2) << args << "\n" << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    for (const char* p : parts) EXPECT_NE(r.err.find(p), std::string::npos) << "'" << p << "' not in: " << r.err;
+    expect_no_outputs();
+  }
+
+  fs::path dir_;
+};
+
+const char* kScene = R"({
+  "camera": {"position": [0, 1, 4], "look_at": [0, 0.5, 0], "vfov": 40},
+  "materials": {"g": {"diffuse": {"albedo": [0.5, 0.5, 0.5]}}, "s": {"dielectric": {"ior": 1.5}}},
+  "objects": [{"type": "plane", "normal": [0, 1, 0], "material": "g"},
+              {"type": "sphere", "center": [0, 0.5, 0], "radius": 0.5, "material": "s"}],
+  "lights": [{"type": "sphere", "center": [0, 3, 1], "radius": 0.5, "radiance": [20, 20, 20]}],
+  "sky": {"type": "constant", "radiance": [0.1, 0.12, 0.15]},
+  "render": {"width": 64, "height": 36, "spp": 2}
+})";
+
+std::string with(const std::string& from, const std::string& to) {
+  std::string s = kScene;
+  return s.replace(s.find(from), from.size(), to);
+}
+
+TEST_F(Cli, RenderWritesExrAndPng) {
+  std::string scene = write("scene.json", kScene);
+  Result r = run("render " + scene + " --out " + path("o.exr") + " --out " + path("o.png") + " --stats");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("raytrace"), std::string::npos);
+  EXPECT_NE(r.out.find("Msamples/s"), std::string::npos);
+  auto exr = ag::io::read_exr(path("o.exr"));
+  EXPECT_EQ(exr.width, 64u);
+  EXPECT_EQ(exr.height, 36u);
+  ASSERT_EQ(exr.z.size(), 64u * 36u) << "distance travels as Z";
+  EXPECT_TRUE(std::isinf(exr.z[0])) << "the top-left pixel is sky";
+  std::string png = slurp(path("o.png"));
+  ASSERT_GT(png.size(), 8u);
+  EXPECT_EQ(png.substr(1, 3), "PNG");
+  expect_no_outputs({"o.exr", "o.png"});
+}
+
+TEST_F(Cli, OutputFoldersAreCreated) {
+  std::string scene = write("scene.json", kScene);
+  Result r = run("render " + scene + " --out " + path("deep/er/o.png"));
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(path("deep/er/o.png")));
+}
+
+TEST_F(Cli, HelpAndVersion) {
+  EXPECT_EQ(run("--help").code, 0);
+  EXPECT_EQ(run("render --help").code, 0);
+  EXPECT_EQ(run("devices --help").code, 0);
+  Result v = run("--version");
+  EXPECT_EQ(v.code, 0);
+  EXPECT_NE(v.out.find("afterglow"), std::string::npos);
+}
+
+TEST_F(Cli, DevicesListsLavapipeOrAGpu) {
+  Result r = run("devices");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_FALSE(r.out.empty());
+}
+
+TEST_F(Cli, MalformedJson) {
+  std::string scene = write("scene.json", "{\n \"camera\": [1,\n");
+  expect_bad_input("render " + scene + " --out " + path("o.png"), {"scene.json:", "malformed JSON"});
+}
+TEST_F(Cli, MissingField) {
+  std::string scene = write("scene.json", with(R"("vfov": 40)", R"("look": 1)"));
+  expect_bad_input("render " + scene + " --out " + path("o.png"), {"scene.json", "camera.look"});
+}
+TEST_F(Cli, NegativeRadius) {
+  std::string scene = write("scene.json", with(R"("radius": 0.5, "material")", R"("radius": -1, "material")"));
+  expect_bad_input("render " + scene + " --out " + path("o.png"), {"scene.json", "objects[1].radius"});
+}
+TEST_F(Cli, BadIor) {
+  std::string scene = write("scene.json", with(R"("ior": 1.5)", R"("ior": -2)"));
+  expect_bad_input("render " + scene + " --out " + path("o.exr"), {"scene.json", "materials.s.dielectric.ior"});
+}
+TEST_F(Cli, WrongType) {
+  std::string scene = write("scene.json", with(R"("spp": 2)", R"("spp": "two")"));
+  expect_bad_input("render " + scene + " --out " + path("o.exr"), {"scene.json", "render.spp"});
+}
+TEST_F(Cli, InfiniteNumber) {
+  std::string scene = write("scene.json", with(R"("vfov": 40)", R"("vfov": 1e400)"));
+  expect_bad_input("render " + scene + " --out " + path("o.exr"), {"scene.json", "finite"});
+}
+TEST_F(Cli, MissingSceneFile) {
+  expect_bad_input("render " + path("scene-missing.json") + " --out " + path("o.png"), {"scene-missing.json"});
+}
+TEST_F(Cli, SppZero) {
+  std::string scene = write("scene.json", kScene);
+  expect_bad_input("render " + scene + " --spp 0 --out " + path("o.png"), {"--spp"});
+}
+TEST_F(Cli, MaxDepthZero) {
+  std::string scene = write("scene.json", kScene);
+  expect_bad_input("render " + scene + " --max-depth 0 --out " + path("o.png"), {"--max-depth"});
+}
+TEST_F(Cli, SizeZero) {
+  std::string scene = write("scene.json", kScene);
+  expect_bad_input("render " + scene + " --size 0x10 --out " + path("o.png"), {"--size"});
+  expect_bad_input("render " + scene + " --size 64 --out " + path("o.png"), {"--size"});
+}
+TEST_F(Cli, SizeBeyondTheDeviceLimit) {
+  std::string scene = write("scene.json", kScene);
+  expect_bad_input("render " + scene + " --size 1000000x8 --out " + path("o.png"), {"--size", "limit"});
+}
+TEST_F(Cli, UnwritableOutput) {
+  std::string scene = write("scene.json", kScene);
+  write("a-file", "not a folder");
+  expect_bad_input("render " + scene + " --out " + path("a-file/o.png"), {"a-file/o.png"});
+}
+TEST_F(Cli, UnknownOutputFormat) {
+  std::string scene = write("scene.json", kScene);
+  expect_bad_input("render " + scene + " --out " + path("o.jpg"), {"o.jpg", ".exr or .png"});
+}
+TEST_F(Cli, UnknownFlag) {
+  std::string scene = write("scene.json", kScene);
+  expect_bad_input("render " + scene + " --sp 3", {"--sp"});
+}
+
+TEST_F(Cli, NoVulkanDriverIsExitThree) {
+  std::string scene = write("scene.json", kScene);
+  Result r = run("render " + scene + " --out " + path("o.png"), "VK_ICD_FILENAMES=" + path("none.json") +
+                                                                     " VK_DRIVER_FILES=" + path("none.json"));
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  expect_no_outputs();
+}
+
+TEST_F(Cli, NoSuchDeviceIsExitThree) {
+  std::string scene = write("scene.json", kScene);
+  Result r = run("render " + scene + " --device no-such-gpu --out " + path("o.png"));
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_NE(r.err.find("no-such-gpu"), std::string::npos) << r.err;
+  expect_no_outputs();
+}
+
+// With the validation layer and synchronization validation: silence.
+TEST_F(Cli, ValidationIsSilent) {
+  std::string scene = write("scene.json", kScene);
+  Result r = run("render " + scene + " --validation --frames 3 --out " + path("o.png") + " --out " + path("o.exr"));
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+  Result shipped = run(std::string("render ") + AFTERGLOW_SOURCE_DIR "/scenes/glass-checker.json --validation "
+                       "--size 32x18 --spp 1 --out " + path("g.png"));
+  EXPECT_EQ(shipped.code, 0) << shipped.err;
+  EXPECT_EQ(shipped.err, "");
+}
+
+}  // namespace
