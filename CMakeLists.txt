@@ -15,6 +15,7 @@ option(AFTERGLOW_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSani
 if(AFTERGLOW_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  add_compile_definitions(AFTERGLOW_SANITIZE=1)
 endif()
 
 find_package(Vulkan REQUIRED)

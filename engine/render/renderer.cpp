@@ -93,9 +93,10 @@ Renderer::Renderer(vk::Context& ctx, const Scene& scene, const RenderSettings& s
   raytrace_ = create_raytrace_stage(ctx, scene, settings, descriptor_pool_, uniform_buffers, colour_, distance_);
   if (settings.tonemap) tonemap_ = create_tonemap_stage(ctx, descriptor_pool_, uniform_buffers, colour_, ldr_);
 
-  // Every image moves from UNDEFINED to GENERAL once, here, and stays there:
-  // storage-image writes, reads and copies all work in GENERAL, and never
-  // returning to UNDEFINED keeps persistent images (history) from being discarded.
+  // Every image moves from UNDEFINED to GENERAL once, here; the compute stages
+  // use GENERAL, and read-back copies go to TRANSFER_SRC_OPTIMAL and back.
+  // Never returning to UNDEFINED keeps persistent images (history) from being
+  // discarded.
   VkCommandBuffer cmd = slots_[0].cmd;
   VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
   begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;

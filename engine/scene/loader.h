@@ -1,6 +1,6 @@
 // loader.h: reads and validates a JSON scene (docs/scene-format.md). Every
-// error message is made here: "FILE:LINE:COL: FIELD: what is wrong", and thrown
-// as an InputError.
+// error message is made here and thrown as an InputError: "FILE: FIELD: what is
+// wrong", or "FILE:LINE:COL: malformed JSON: ..." for syntax errors.
 #pragma once
 
 #include <string>

@@ -1,5 +1,7 @@
 #include "vk/context.h"
 
+#include <dlfcn.h>
+
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -25,6 +27,15 @@ void tune_lavapipe_threads() {
   setenv("LP_NUM_THREADS", value.c_str(), 0);
 }
 
+#ifdef AFTERGLOW_SANITIZE
+// The loader unloads the driver and the layers when the instance goes; their
+// leaks would then be reported against "<unknown module>" and could not be
+// told from ours. Keeping them mapped lets tests/lsan.supp name them.
+void keep_driver_libraries_mapped() {
+  for (const char* lib : {"libvulkan_lvp.so", "libVkLayer_khronos_validation.so"}) dlopen(lib, RTLD_NOW | RTLD_NODELETE);
+}
+#endif
+
 bool has_layer(const char* name) {
   uint32_t count = 0;
   VK_CHECK(vkEnumerateInstanceLayerProperties(&count, nullptr));
@@ -37,6 +48,9 @@ bool has_layer(const char* name) {
 
 VkInstance create_instance(bool validation, const VkDebugUtilsMessengerCreateInfoEXT* messenger) {
   tune_lavapipe_threads();
+#ifdef AFTERGLOW_SANITIZE
+  keep_driver_libraries_mapped();
+#endif
   uint32_t loader_version = VK_API_VERSION_1_0;
   if (vkEnumerateInstanceVersion(&loader_version) != VK_SUCCESS || loader_version < VK_API_VERSION_1_2)
     throw DeviceError("the Vulkan loader supports only Vulkan 1.0/1.1; Afterglow needs 1.2");
