@@ -56,7 +56,9 @@ add_library(afterglow_engine STATIC
   engine/scene/loader.cpp
   engine/scene/features.cpp
   engine/camera/camera.cpp
+  engine/camera/camera_path.cpp
   engine/render/raytrace_stage.cpp
+  engine/render/accumulate_stage.cpp
   engine/render/tonemap_stage.cpp
   engine/render/renderer.cpp
   engine/io/atomic_file.cpp

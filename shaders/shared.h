@@ -38,6 +38,37 @@ AG_CONST kMaxSpheres = 128;
 AG_CONST kMaxPlanes = 16;
 AG_CONST kMaxMaterials = 64;
 
+// Descriptor set 0 of the reprojection-accumulate stage.
+AG_CONST kAcBindingFrame = 0;        // uniform FrameUniforms
+AG_CONST kAcBindingColour = 1;       // rgba32f, this frame's raw colour, read
+AG_CONST kAcBindingDistance = 2;     // r32f, this frame's first-hit distance, read
+AG_CONST kAcBindingHistIn = 3;       // rgba32f, previous accumulated colour (a = frames accumulated), read
+AG_CONST kAcBindingHistDistIn = 4;   // r32f, previous frame's distance, read
+AG_CONST kAcBindingHistOut = 5;      // rgba32f, new accumulated colour, written
+AG_CONST kAcBindingHistDistOut = 6;  // r32f, this frame's distance for the next frame, written
+AG_CONST kAcBindingMask = 7;         // r32ui, kMask* bits, written
+AG_CONST kAcBindingDebugColour = 8;  // rgba32f, reprojected history colour (frame dump only), written
+AG_CONST kAcBindingDebugDist = 9;    // r32f, reprojected history distance (frame dump only), written
+
+// Each accumulate invocation handles a row of pixels: lavapipe pays a fixed
+// cost per invocation (about 11 ns per pixel per dispatch at one pixel each).
+AG_CONST kAccumPixelsPerInvocation = 4;
+
+// Specialisation constants of the accumulate pipeline.
+AG_CONST kSpecAccumMode = 0;   // kAccumPlain or kAccumReproject
+AG_CONST kSpecAccumDebug = 1;  // 1: also write the reprojected history (frame dump)
+
+AG_CONST kAccumNone = 0u;       // the stage is not recorded
+AG_CONST kAccumPlain = 1u;      // blend with the history at the same pixel
+AG_CONST kAccumReproject = 2u;  // the paper's spatiotemporal reprojection
+
+// Accept/reject mask bits.
+AG_CONST kMaskAccepted = 1u;     // history was used
+AG_CONST kMaskOffscreen = 2u;    // rejected: the point was outside the previous view (or behind it)
+AG_CONST kMaskDistance = 4u;     // rejected: distance differs from the history distance
+AG_CONST kMaskReset = 8u;        // rejected: no valid history (first frame, cut, resize)
+AG_CONST kMaskNanReplaced = 16u; // this frame's sample was not finite and was replaced
+
 // Descriptor set 0 of the tonemap stage.
 AG_CONST kTmBindingFrame = 0;     // uniform FrameUniforms
 AG_CONST kTmBindingInput = 1;     // storage image rgba32f, read
@@ -118,14 +149,23 @@ struct FrameUniforms {
   uint seed;
   uint sky_kind;
   float exposure;        // tonemap scale, 2^stops
-  uint pad0, pad1;
+  uint history_valid;    // 0: first frame, cut or resize: every pixel takes the new sample alone
+  uint camera_still;     // 1: same pose as the previous frame (alpha auto: exact running mean)
+  // Reprojection (camera-relative matrices, see camera.h view_projection).
+  mat4 inv_view_proj;    // this frame's, camera-relative
+  mat4 prev_view_proj;   // the previous frame's, camera-relative
+  vec4 cam_delta;        // xyz: this camera's position minus the previous one's (computed in double)
+  float alpha;           // blend weight of the new sample; 0 = auto
+  float alpha_floor;     // auto: the smallest weight while the camera moves
+  float reject_threshold;// relative distance difference beyond which history is rejected
+  uint pad2;
 };
 
 #ifdef __cplusplus
 static_assert(sizeof(Sphere) == 32);
 static_assert(sizeof(Plane) == 32);
 static_assert(sizeof(Material) == 96);
-static_assert(sizeof(FrameUniforms) == 128);
+static_assert(sizeof(FrameUniforms) == 128 + 16 * 10);
 static_assert(sizeof(SceneUniforms) <= 16384);
 }  // namespace ag::gpu
 #undef AG_CONST

@@ -22,6 +22,7 @@ inline CameraPose pose_from(const CameraDesc& d) { return {d.position, d.look_at
 // Orthonormal basis, right-handed: forward x up = right.
 struct CameraBasis {
   glm::vec3 origin, forward, right, up;
+  float half_w, half_h;  // tan of the half fields of view
   glm::vec3 top_left;    // direction to the image corner at pixel coordinates (0, 0)
   glm::vec3 horizontal;  // spans the image width, left to right
   glm::vec3 vertical;    // spans the image height, top to bottom
@@ -32,5 +33,17 @@ CameraBasis camera_basis(const CameraPose& pose, float aspect);
 // Unit direction of the ray through continuous pixel coordinates (px, py), the
 // top-left corner being (0, 0) and pixel centres at half-integers.
 glm::vec3 ray_direction(const CameraBasis& b, float px, float py, float width, float height);
+
+// Camera-relative view-projection: it maps a point q given relative to the
+// camera position (q = P - C, w = 1) to clip space with ndc.x = clip.x / clip.w
+// in [-1, 1] left to right and ndc.y top to bottom (Vulkan), clip.w = depth
+// along the view axis. Leaving the translation out keeps full float precision
+// for cameras far from the origin; the reprojection adds C_new - C_old itself.
+// A direction (w = 0) projects to where a point at infinity appears.
+glm::mat4 view_projection(const CameraBasis& b);
+
+// Pixel coordinates (top-left corner 0) of a camera-relative point or direction;
+// false if it is behind the camera.
+bool project(const glm::mat4& view_proj, const glm::vec4& q, float width, float height, glm::vec2& pixel);
 
 }  // namespace ag

@@ -4,6 +4,7 @@
 #include <cstring>
 #include <string>
 
+#include "camera/camera_path.h"
 #include "shared.h"
 #include "util/error.h"
 #include "vk/barrier.h"
@@ -14,61 +15,56 @@ namespace ag {
 namespace {
 
 constexpr VkImageLayout kGeneral = VK_IMAGE_LAYOUT_GENERAL;
-
-gpu::FrameUniforms frame_uniforms(const Scene& scene, const RenderSettings& s, const CameraPose& pose,
-                                  uint32_t frame) {
-  CameraBasis b = camera_basis(pose, float(s.width) / float(s.height));
-  gpu::FrameUniforms u{};
-  u.cam_origin = glm::vec4(b.origin, 1.0f);
-  u.cam_top_left = glm::vec4(b.top_left, 0.0f);
-  u.cam_horizontal = glm::vec4(b.horizontal, 0.0f);
-  u.cam_vertical = glm::vec4(b.vertical, 0.0f);
-  u.sky_a = glm::vec4(scene.sky.a, 0.0f);
-  u.sky_b = glm::vec4(scene.sky.b, 0.0f);
-  u.sky_kind = scene.sky.kind == SkyKind::kGradient ? gpu::kSkyGradient : gpu::kSkyConstant;
-  u.width = s.width;
-  u.height = s.height;
-  u.frame = frame;
-  u.seed = s.seed;
-  u.exposure = std::exp2(s.exposure);
-  return u;
-}
+constexpr VkImageLayout kCopySrc = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
+constexpr auto kCompute = VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT;
+constexpr auto kCopy = VK_PIPELINE_STAGE_2_COPY_BIT;
+constexpr auto kRead = VK_ACCESS_2_SHADER_STORAGE_READ_BIT;
+constexpr auto kWrite = VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT;
+constexpr auto kCopyRead = VK_ACCESS_2_TRANSFER_READ_BIT;
 
 void copy_image_to_buffer(VkCommandBuffer cmd, const vk::Image& img, const vk::Buffer& buf) {
   VkBufferImageCopy region{};
   region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
   region.imageExtent = {img.width, img.height, 1};
-  vkCmdCopyImageToBuffer(cmd, img.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, buf.buffer, 1, &region);
+  vkCmdCopyImageToBuffer(cmd, img.image, kCopySrc, buf.buffer, 1, &region);
+}
+
+// A write-after-read hazard: earlier reads (shaders, copies) of img finish
+// before a shader writes it.
+vk::ImageBarrier before_write(const vk::Image& img) {
+  return {img.image, kCompute | kCopy, kRead | kCopyRead, kCompute, kWrite, kGeneral, kGeneral};
+}
+// A read-after-write hazard: a shader's writes are visible to a later shader.
+vk::ImageBarrier before_read(const vk::Image& img) {
+  return {img.image, kCompute, kWrite, kCompute, kRead, kGeneral, kGeneral};
+}
+
+template <typename T>
+void copy_out(const vk::Buffer& b, std::vector<T>& out, size_t count) {
+  out.resize(count);
+  std::memcpy(out.data(), b.mapped, count * sizeof(T));
 }
 
 }  // namespace
 
 Renderer::Renderer(vk::Context& ctx, const Scene& scene, const RenderSettings& settings)
     : ctx_(ctx), scene_(scene), settings_(settings) {
-  const uint32_t limit = ctx.properties.limits.maxImageDimension2D;
-  if (settings.width == 0 || settings.height == 0 || settings.width > limit || settings.height > limit)
-    throw InputError("--size: " + std::to_string(settings.width) + "x" + std::to_string(settings.height) +
-                     " is outside this device's image limit 1.." + std::to_string(limit));
-  const uint32_t w = settings.width, h = settings.height;
-
   VkCommandPoolCreateInfo pool_info{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
   pool_info.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
   pool_info.queueFamilyIndex = ctx.queue_family;
   VK_CHECK(vkCreateCommandPool(ctx.device, &pool_info, nullptr, &command_pool_));
 
-  // Sized for every stage's sets in every slot; stages allocate from it once.
+  // Sized for every stage's sets in every slot and parity.
   VkDescriptorPoolSize sizes[] = {
-      {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 8 * kFrameSlots},
-      {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 8 * kFrameSlots},
-      {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 16 * kFrameSlots},
+      {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 16 * kFrameSlots},
+      {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 48 * kFrameSlots},
   };
   VkDescriptorPoolCreateInfo dp{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
   dp.maxSets = 8 * kFrameSlots;
-  dp.poolSizeCount = 3;
+  dp.poolSizeCount = 2;
   dp.pPoolSizes = sizes;
   VK_CHECK(vkCreateDescriptorPool(ctx.device, &dp, nullptr, &descriptor_pool_));
 
-  std::vector<VkBuffer> uniform_buffers;
   for (auto& slot : slots_) {
     VkCommandBufferAllocateInfo cb{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
     cb.commandPool = command_pool_;
@@ -79,54 +75,104 @@ Renderer::Renderer(vk::Context& ctx, const Scene& scene, const RenderSettings& s
     VK_CHECK(vkCreateFence(ctx.device, &fi, nullptr, &slot.fence));
     slot.uniforms = vk::create_host_buffer(ctx, sizeof(gpu::FrameUniforms), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
     slot.timer = vk::create_stage_timer(ctx, kStageCount);
-    uniform_buffers.push_back(slot.uniforms.buffer);
   }
+  create_size_dependent();
+}
 
-  colour_ = vk::create_storage_image(ctx, w, h, VK_FORMAT_R32G32B32A32_SFLOAT);
-  distance_ = vk::create_storage_image(ctx, w, h, VK_FORMAT_R32_SFLOAT);
-  if (settings.tonemap) ldr_ = vk::create_storage_image(ctx, w, h, VK_FORMAT_R8G8B8A8_UNORM);
+void Renderer::create_size_dependent() {
+  const uint32_t limit = ctx_.properties.limits.maxImageDimension2D;
+  const uint32_t w = settings_.width, h = settings_.height;
+  if (w == 0 || h == 0 || w > limit || h > limit)
+    throw InputError("--size: " + std::to_string(w) + "x" + std::to_string(h) +
+                     " is outside this device's image limit 1.." + std::to_string(limit));
+
+  const bool acc = accumulating();
+  const bool dbg = acc && settings_.debug_outputs;
+  colour_ = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32G32B32A32_SFLOAT);
+  distance_ = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32_SFLOAT);
+  if (acc) {
+    // History stays fp32: at alpha 0.01 an fp16 running blend stalls (the
+    // increment falls below half an ulp) and biases the mean.
+    for (int i = 0; i < 2; ++i) {
+      history_.colour[i] = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32G32B32A32_SFLOAT);
+      history_.distance[i] = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32_SFLOAT);
+    }
+    mask_ = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32_UINT);
+    // Without the frame dump the shader never writes these; 1x1 stand-ins keep
+    // the descriptors valid.
+    debug_colour_ = vk::create_storage_image(ctx_, dbg ? w : 1, dbg ? h : 1, VK_FORMAT_R32G32B32A32_SFLOAT);
+    debug_distance_ = vk::create_storage_image(ctx_, dbg ? w : 1, dbg ? h : 1, VK_FORMAT_R32_SFLOAT);
+  }
+  if (settings_.tonemap) ldr_ = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R8G8B8A8_UNORM);
+
   const VkBufferUsageFlags dst = VK_BUFFER_USAGE_TRANSFER_DST_BIT;
-  readback_colour_ = vk::create_host_buffer(ctx, VkDeviceSize(w) * h * 16, dst);
-  readback_distance_ = vk::create_host_buffer(ctx, VkDeviceSize(w) * h * 4, dst);
-  if (settings.tonemap) readback_ldr_ = vk::create_host_buffer(ctx, VkDeviceSize(w) * h * 4, dst);
+  const VkDeviceSize n = VkDeviceSize(w) * h;
+  readback_raw_ = vk::create_host_buffer(ctx_, n * 16, dst);
+  readback_distance_ = vk::create_host_buffer(ctx_, n * 4, dst);
+  if (acc) {
+    readback_colour_ = vk::create_host_buffer(ctx_, n * 16, dst);
+    readback_mask_ = vk::create_host_buffer(ctx_, n * 4, dst);
+  }
+  if (dbg) {
+    readback_debug_colour_ = vk::create_host_buffer(ctx_, n * 16, dst);
+    readback_debug_distance_ = vk::create_host_buffer(ctx_, n * 4, dst);
+  }
+  if (settings_.tonemap) readback_ldr_ = vk::create_host_buffer(ctx_, n * 4, dst);
 
-  raytrace_ = create_raytrace_stage(ctx, scene, settings, descriptor_pool_, uniform_buffers, colour_, distance_);
-  if (settings.tonemap) tonemap_ = create_tonemap_stage(ctx, descriptor_pool_, uniform_buffers, colour_, ldr_);
+  std::vector<VkBuffer> uniform_buffers;
+  for (auto& slot : slots_) uniform_buffers.push_back(slot.uniforms.buffer);
+  raytrace_ = create_raytrace_stage(ctx_, scene_, settings_, descriptor_pool_, uniform_buffers, colour_, distance_);
+  if (acc)
+    accumulate_ = create_accumulate_stage(ctx_, settings_.accumulate, dbg, descriptor_pool_, uniform_buffers,
+                                          {&colour_, &distance_, &history_, &mask_, &debug_colour_, &debug_distance_});
+  if (settings_.tonemap) {
+    // Parity p writes history[1 - p]; without accumulation the raw colour.
+    std::array<const vk::Image*, 2> inputs = {acc ? &history_.colour[1] : &colour_,
+                                              acc ? &history_.colour[0] : &colour_};
+    tonemap_ = create_tonemap_stage(ctx_, descriptor_pool_, uniform_buffers, inputs, ldr_);
+  }
 
   // Every image moves from UNDEFINED to GENERAL once, here; the compute stages
   // use GENERAL, and read-back copies go to TRANSFER_SRC_OPTIMAL and back.
-  // Never returning to UNDEFINED keeps persistent images (history) from being
-  // discarded.
+  // Never returning to UNDEFINED keeps the history from being discarded.
   VkCommandBuffer cmd = slots_[0].cmd;
   VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
   begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
   VK_CHECK(vkBeginCommandBuffer(cmd, &begin));
   std::vector<vk::ImageBarrier> init;
-  for (const vk::Image* img : {&colour_, &distance_, &ldr_})
+  for (const vk::Image* img : {&colour_, &distance_, &history_.colour[0], &history_.colour[1], &history_.distance[0],
+                               &history_.distance[1], &mask_, &debug_colour_, &debug_distance_, &ldr_})
     if (img->image)
-      init.push_back({img->image, VK_PIPELINE_STAGE_2_NONE, VK_ACCESS_2_NONE, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT,
-                      VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT, VK_IMAGE_LAYOUT_UNDEFINED, kGeneral});
-  vk::image_barriers(ctx, cmd, init.data(), uint32_t(init.size()));
+      init.push_back({img->image, VK_PIPELINE_STAGE_2_NONE, VK_ACCESS_2_NONE, kCompute, kRead | kWrite,
+                      VK_IMAGE_LAYOUT_UNDEFINED, kGeneral});
+  vk::image_barriers(ctx_, cmd, init.data(), uint32_t(init.size()));
   VK_CHECK(vkEndCommandBuffer(cmd));
   VkSubmitInfo submit{VK_STRUCTURE_TYPE_SUBMIT_INFO};
   submit.commandBufferCount = 1;
   submit.pCommandBuffers = &cmd;
-  VK_CHECK(vkQueueSubmit(ctx.queue, 1, &submit, slots_[0].fence));
-  VK_CHECK(vkWaitForFences(ctx.device, 1, &slots_[0].fence, VK_TRUE, UINT64_MAX));
-  VK_CHECK(vkResetFences(ctx.device, 1, &slots_[0].fence));
+  VK_CHECK(vkQueueSubmit(ctx_.queue, 1, &submit, slots_[0].fence));
+  VK_CHECK(vkWaitForFences(ctx_.device, 1, &slots_[0].fence, VK_TRUE, UINT64_MAX));
+  VK_CHECK(vkResetFences(ctx_.device, 1, &slots_[0].fence));
+  history_valid_ = false;
+}
+
+void Renderer::destroy_size_dependent() {
+  destroy(ctx_, tonemap_);
+  destroy(ctx_, accumulate_);
+  destroy(ctx_, raytrace_);
+  for (vk::Buffer* b : {&readback_raw_, &readback_distance_, &readback_colour_, &readback_ldr_, &readback_mask_,
+                        &readback_debug_colour_, &readback_debug_distance_})
+    vk::destroy(ctx_, *b);
+  for (vk::Image* img : {&ldr_, &debug_distance_, &debug_colour_, &mask_, &history_.distance[1],
+                         &history_.distance[0], &history_.colour[1], &history_.colour[0], &distance_, &colour_})
+    vk::destroy(ctx_, *img);
+  VK_CHECK(vkResetDescriptorPool(ctx_.device, descriptor_pool_, 0));
 }
 
 Renderer::~Renderer() {
   // Nothing is destroyed while a submitted frame may still use it.
   vkDeviceWaitIdle(ctx_.device);
-  destroy(ctx_, tonemap_);
-  destroy(ctx_, raytrace_);
-  vk::destroy(ctx_, readback_ldr_);
-  vk::destroy(ctx_, readback_distance_);
-  vk::destroy(ctx_, readback_colour_);
-  vk::destroy(ctx_, ldr_);
-  vk::destroy(ctx_, distance_);
-  vk::destroy(ctx_, colour_);
+  destroy_size_dependent();
   for (auto& slot : slots_) {
     vk::destroy(ctx_, slot.timer);
     vk::destroy(ctx_, slot.uniforms);
@@ -136,68 +182,91 @@ Renderer::~Renderer() {
   if (command_pool_) vkDestroyCommandPool(ctx_.device, command_pool_, nullptr);
 }
 
-void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback) {
+void Renderer::resize(uint32_t width, uint32_t height) {
+  finish();
+  VK_CHECK(vkDeviceWaitIdle(ctx_.device));
+  destroy_size_dependent();
+  settings_.width = width;
+  settings_.height = height;
+  create_size_dependent();
+  previous_pose_.reset();
+}
+
+void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool still) {
   VkCommandBuffer cmd = slot.cmd;
   const uint32_t w = settings_.width, h = settings_.height;
+  const bool acc = accumulating();
+  const uint32_t p = parity_;
+  const vk::Image& hist_out = history_.colour[1 - p];
   VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
   begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
   VK_CHECK(vkBeginCommandBuffer(cmd, &begin));
   vk::reset(ctx_, cmd, slot.timer);
   slot.recorded = {};
 
-  // Write-after-read across frames: the previous frame's tonemap and copies
-  // read colour and distance; they finish before raytrace overwrites them.
-  const auto compute = VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT;
-  const auto copy = VK_PIPELINE_STAGE_2_COPY_BIT;
-  const auto read = VK_ACCESS_2_SHADER_STORAGE_READ_BIT;
-  const auto write = VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT;
-  const auto copy_read = VK_ACCESS_2_TRANSFER_READ_BIT;
-  vk::ImageBarrier before_raytrace[] = {
-      {colour_.image, compute | copy, read | copy_read, compute, write, kGeneral, kGeneral},
-      {distance_.image, compute | copy, read | copy_read, compute, write, kGeneral, kGeneral},
-  };
+  // Raytrace overwrites colour and distance, which the previous frame's
+  // accumulate, tonemap and copies read.
+  vk::ImageBarrier before_raytrace[] = {before_write(colour_), before_write(distance_)};
   vk::image_barriers(ctx_, cmd, before_raytrace, 2);
   vk::begin_stage(ctx_, cmd, slot.timer, kStageRaytrace);
   record_raytrace(cmd, raytrace_, slot_index, w, h);
   vk::end_stage(ctx_, cmd, slot.timer, kStageRaytrace);
   slot.recorded[kStageRaytrace] = true;
 
-  if (settings_.tonemap) {
-    // Tonemap reads the colour raytrace wrote, and overwrites the rgba8 image
-    // the previous frame's copy may still be reading.
-    vk::ImageBarrier before_tonemap[] = {
-        {colour_.image, compute, write, compute, read, kGeneral, kGeneral},
-        {ldr_.image, copy, copy_read, compute, write, kGeneral, kGeneral},
+  if (acc) {
+    // Accumulate reads this frame's colour and distance and the history the
+    // previous frame's accumulate wrote; it overwrites the other history pair,
+    // the mask and the debug images, which earlier frames read.
+    vk::ImageBarrier before_accumulate[] = {
+        before_read(colour_),           before_read(distance_),
+        before_read(history_.colour[p]), before_read(history_.distance[p]),
+        before_write(hist_out),         before_write(history_.distance[1 - p]),
+        before_write(mask_),            before_write(debug_colour_),
+        before_write(debug_distance_),
     };
+    vk::image_barriers(ctx_, cmd, before_accumulate, 9);
+    vk::begin_stage(ctx_, cmd, slot.timer, kStageAccumulate);
+    record_accumulate(cmd, accumulate_, slot_index, p, still, w, h);
+    vk::end_stage(ctx_, cmd, slot.timer, kStageAccumulate);
+    slot.recorded[kStageAccumulate] = true;
+  }
+  const vk::Image& output = acc ? hist_out : colour_;
+
+  if (settings_.tonemap) {
+    // Tonemap reads the output colour and overwrites the rgba8 image, which
+    // the previous frame's copy or presentation read.
+    vk::ImageBarrier before_tonemap[] = {before_read(output), before_write(ldr_)};
     vk::image_barriers(ctx_, cmd, before_tonemap, 2);
     vk::begin_stage(ctx_, cmd, slot.timer, kStageTonemap);
-    record_tonemap(cmd, tonemap_, slot_index, w, h);
+    record_tonemap(cmd, tonemap_, slot_index, p, w, h);
     vk::end_stage(ctx_, cmd, slot.timer, kStageTonemap);
     slot.recorded[kStageTonemap] = true;
   }
 
   if (readback) {
-    // The copies read what the compute stages wrote, in the layout made for
-    // copies; afterwards the images return to GENERAL for the next frame.
-    const auto src = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
-    const uint32_t n = settings_.tonemap ? 3 : 2;
-    vk::ImageBarrier before_copy[] = {
-        {colour_.image, compute, write, copy, copy_read, kGeneral, src},
-        {distance_.image, compute, write, copy, copy_read, kGeneral, src},
-        {ldr_.image, compute, write, copy, copy_read, kGeneral, src},
-    };
-    vk::image_barriers(ctx_, cmd, before_copy, n);
-    copy_image_to_buffer(cmd, colour_, readback_colour_);
-    copy_image_to_buffer(cmd, distance_, readback_distance_);
-    if (settings_.tonemap) copy_image_to_buffer(cmd, ldr_, readback_ldr_);
-    vk::ImageBarrier after_copy[] = {
-        {colour_.image, copy, copy_read, compute, read | write, src, kGeneral},
-        {distance_.image, copy, copy_read, compute, read | write, src, kGeneral},
-        {ldr_.image, copy, copy_read, compute, read | write, src, kGeneral},
-    };
-    vk::image_barriers(ctx_, cmd, after_copy, n);
+    // The copies read what the stages wrote, in the copy layout; afterwards
+    // the images return to GENERAL for the next frame's shaders.
+    std::vector<std::pair<const vk::Image*, const vk::Buffer*>> copies = {{&colour_, &readback_raw_},
+                                                                          {&distance_, &readback_distance_}};
+    if (acc) {
+      copies.push_back({&hist_out, &readback_colour_});
+      copies.push_back({&mask_, &readback_mask_});
+      if (settings_.debug_outputs) {
+        copies.push_back({&debug_colour_, &readback_debug_colour_});
+        copies.push_back({&debug_distance_, &readback_debug_distance_});
+      }
+    }
+    if (settings_.tonemap) copies.push_back({&ldr_, &readback_ldr_});
+    std::vector<vk::ImageBarrier> to_copy, to_general;
+    for (const auto& [img, buf] : copies) {
+      to_copy.push_back({img->image, kCompute, kWrite, kCopy, kCopyRead, kGeneral, kCopySrc});
+      to_general.push_back({img->image, kCopy, kCopyRead, kCompute, kRead | kWrite, kCopySrc, kGeneral});
+    }
+    vk::image_barriers(ctx_, cmd, to_copy.data(), uint32_t(to_copy.size()));
+    for (const auto& [img, buf] : copies) copy_image_to_buffer(cmd, *img, *buf);
+    vk::image_barriers(ctx_, cmd, to_general.data(), uint32_t(to_general.size()));
     // The host reads the buffers once the frame's fence has signalled.
-    vk::memory_barrier(ctx_, cmd, copy, VK_ACCESS_2_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_2_HOST_BIT,
+    vk::memory_barrier(ctx_, cmd, kCopy, VK_ACCESS_2_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_2_HOST_BIT,
                        VK_ACCESS_2_HOST_READ_BIT);
   }
   VK_CHECK(vkEndCommandBuffer(cmd));
@@ -223,10 +292,39 @@ void Renderer::submit_frame(const CameraPose& pose, uint32_t frame_index, bool r
   Slot& slot = slots_[slot_index];
   wait(slot);  // the slot's uniforms and command buffer are free again
 
-  gpu::FrameUniforms u = frame_uniforms(scene_, settings_, pose, frame_index);
+  const float aspect = float(settings_.width) / float(settings_.height);
+  const CameraBasis basis = camera_basis(pose, aspect);
+  const CameraPose prev = previous_pose_.value_or(pose);
+  const CameraBasis prev_basis = camera_basis(prev, aspect);
+  const bool cut = previous_pose_ && is_camera_cut(prev, pose, settings_.cut_threshold);
+  const bool still = previous_pose_ && prev.position == pose.position && prev.look_at == pose.look_at &&
+                     prev.up == pose.up && prev.vfov_deg == pose.vfov_deg;
+
+  gpu::FrameUniforms u{};
+  u.cam_origin = glm::vec4(basis.origin, 1.0f);
+  u.cam_top_left = glm::vec4(basis.top_left, 0.0f);
+  u.cam_horizontal = glm::vec4(basis.horizontal, 0.0f);
+  u.cam_vertical = glm::vec4(basis.vertical, 0.0f);
+  u.sky_a = glm::vec4(scene_.sky.a, 0.0f);
+  u.sky_b = glm::vec4(scene_.sky.b, 0.0f);
+  u.sky_kind = scene_.sky.kind == SkyKind::kGradient ? gpu::kSkyGradient : gpu::kSkyConstant;
+  u.width = settings_.width;
+  u.height = settings_.height;
+  u.frame = frame_index;
+  u.seed = settings_.seed;
+  u.exposure = std::exp2(settings_.exposure);
+  u.history_valid = (history_valid_ && !cut) ? 1u : 0u;
+  u.camera_still = still ? 1u : 0u;
+  u.inv_view_proj = glm::inverse(view_projection(basis));
+  u.prev_view_proj = view_projection(prev_basis);
+  // In double: a camera 1e5 from the origin moving by millimetres.
+  u.cam_delta = glm::vec4(glm::vec3(glm::dvec3(pose.position) - glm::dvec3(prev.position)), 0.0f);
+  u.alpha = settings_.alpha;
+  u.alpha_floor = settings_.alpha_floor;
+  u.reject_threshold = settings_.reject_threshold;
   std::memcpy(slot.uniforms.mapped, &u, sizeof(u));
   slot.frame = frame_index;
-  record_frame(slot, slot_index, readback);
+  record_frame(slot, slot_index, readback, still && u.history_valid);
 
   VkCommandBufferSubmitInfo cb{VK_STRUCTURE_TYPE_COMMAND_BUFFER_SUBMIT_INFO};
   cb.commandBuffer = slot.cmd;
@@ -235,6 +333,12 @@ void Renderer::submit_frame(const CameraPose& pose, uint32_t frame_index, bool r
   submit.pCommandBufferInfos = &cb;
   VK_CHECK(ctx_.queue_submit2(ctx_.queue, 1, &submit, slot.fence));
   slot.pending = true;
+
+  previous_pose_ = pose;
+  if (accumulating()) {
+    parity_ = 1 - parity_;
+    history_valid_ = true;
+  }
 }
 
 FrameStats Renderer::finish() {
@@ -254,14 +358,19 @@ FrameImages Renderer::read_back() const {
   out.width = settings_.width;
   out.height = settings_.height;
   const size_t n = size_t(out.width) * out.height;
-  out.colour.resize(4 * n);
-  out.distance.resize(n);
-  std::memcpy(out.colour.data(), readback_colour_.mapped, 4 * n * sizeof(float));
-  std::memcpy(out.distance.data(), readback_distance_.mapped, n * sizeof(float));
-  if (settings_.tonemap) {
-    out.ldr.resize(4 * n);
-    std::memcpy(out.ldr.data(), readback_ldr_.mapped, 4 * n);
+  copy_out(readback_raw_, out.raw, 4 * n);
+  copy_out(readback_distance_, out.distance, n);
+  if (accumulating()) {
+    copy_out(readback_colour_, out.colour, 4 * n);
+    copy_out(readback_mask_, out.mask, n);
+    if (settings_.debug_outputs) {
+      copy_out(readback_debug_colour_, out.history, 4 * n);
+      copy_out(readback_debug_distance_, out.history_distance, n);
+    }
+  } else {
+    out.colour = out.raw;
   }
+  if (settings_.tonemap) copy_out(readback_ldr_, out.ldr, 4 * n);
   return out;
 }
 

@@ -1,17 +1,19 @@
 // renderer.h: owns the storage images that flow between the stages, the frame
 // slots (command buffer, fence, uniforms, timestamps) and records one frame:
-// raytrace, then tonemap, with the barriers between them written out in order.
-// The reprojection-accumulate stage slots in between, reading and writing
-// history images that persist from frame to frame.
+// raytrace, then reprojection-accumulate, then tonemap, with the barriers
+// between them written out in order in record_frame. History images persist
+// from frame to frame and are ping-ponged, never copied.
 #pragma once
 
 #include <vulkan/vulkan.h>
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "camera/camera.h"
+#include "render/accumulate_stage.h"
 #include "render/raytrace_stage.h"
 #include "render/settings.h"
 #include "render/tonemap_stage.h"
@@ -33,10 +35,15 @@ struct FrameStats {
 
 // Host copies of a frame's images (row-major, top row first).
 struct FrameImages {
+  uint32_t frame = 0;
   uint32_t width = 0, height = 0;
-  std::vector<float> colour;    // rgba32f, linear radiance
-  std::vector<float> distance;  // first-hit distance, +inf for the sky
-  std::vector<uint8_t> ldr;     // rgba8 sRGB (empty when tonemap is off)
+  std::vector<float> raw;         // rgba32f: this frame's raytraced colour
+  std::vector<float> distance;    // first-hit distance, +inf for the sky
+  std::vector<float> colour;      // rgba32f: the output (accumulated, or raw without accumulation)
+  std::vector<uint8_t> ldr;       // rgba8 sRGB (empty when tonemap is off)
+  std::vector<uint32_t> mask;     // kMask* bits (empty without accumulation)
+  std::vector<float> history;     // rgba32f reprojected history (debug outputs only)
+  std::vector<float> history_distance;  // its distance (debug outputs only)
 };
 
 class Renderer {
@@ -53,6 +60,11 @@ class Renderer {
   // also copies its images to host memory, for read_back() once it finished.
   void submit_frame(const CameraPose& pose, uint32_t frame_index, bool readback);
 
+  // The next frame starts history over (the window's R key, a cut).
+  void reset_history() { history_valid_ = false; }
+  // New size: waits for the device, recreates the size-dependent images, resets history.
+  void resize(uint32_t width, uint32_t height);
+
   // Waits for every submitted frame; the stats of the last one.
   FrameStats finish();
   // Stats of the frames finished since the last call, oldest first.
@@ -60,6 +72,8 @@ class Renderer {
   FrameImages read_back() const;
 
   const RenderSettings& settings() const { return settings_; }
+  // The image the tonemap writes (rgba8), for presentation.
+  const vk::Image& ldr_image() const { return ldr_; }
 
  private:
   struct Slot {
@@ -72,8 +86,11 @@ class Renderer {
     uint32_t frame = 0;
   };
 
-  void record_frame(Slot& slot, uint32_t slot_index, bool readback);
+  void create_size_dependent();
+  void destroy_size_dependent();
+  void record_frame(Slot& slot, uint32_t slot_index, bool readback, bool still);
   FrameStats wait(Slot& slot);
+  bool accumulating() const { return settings_.accumulate != 0; }
 
   vk::Context& ctx_;
   const Scene& scene_;
@@ -86,12 +103,22 @@ class Renderer {
   FrameStats last_stats_;
   std::vector<FrameStats> finished_;
 
+  // History state: parity_ is the history image the next frame reads.
+  uint32_t parity_ = 0;
+  bool history_valid_ = false;
+  std::optional<CameraPose> previous_pose_;
+
   vk::Image colour_;    // rgba32f, raytrace output
   vk::Image distance_;  // r32f, raytrace output
+  HistoryImages history_;
+  vk::Image mask_;      // r32ui, accumulate output
+  vk::Image debug_colour_, debug_distance_;  // reprojected history (1x1 unless debug outputs)
   vk::Image ldr_;       // rgba8, tonemap output
-  vk::Buffer readback_colour_, readback_distance_, readback_ldr_;
+  vk::Buffer readback_raw_, readback_distance_, readback_colour_, readback_ldr_, readback_mask_;
+  vk::Buffer readback_debug_colour_, readback_debug_distance_;
 
   RaytraceStage raytrace_;
+  AccumulateStage accumulate_;
   TonemapStage tonemap_;
 };
 

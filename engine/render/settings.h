@@ -14,6 +14,14 @@ struct RenderSettings {
   float exposure = 0.0f;   // stops
   bool tonemap = true;     // record the tonemap stage (only needed for PNG / display)
   bool generic = false;    // the all-features raytrace pipeline instead of the scene's specialisation
+
+  // Temporal accumulation (shared.h kAccum*): none, plain or reproject.
+  uint32_t accumulate = 0;
+  float alpha = 0.1f;            // weight of the new frame; 0 = auto (running mean while still)
+  float alpha_floor = 0.1f;      // auto: the smallest weight while the camera moves
+  float reject_threshold = 0.05f;// relative distance difference that rejects history
+  float cut_threshold = 0.5f;    // a move of more than this times the focus distance resets history
+  bool debug_outputs = false;    // keep the reprojected history for the frame dump
 };
 
 enum Stage : uint32_t { kStageRaytrace = 0, kStageAccumulate = 1, kStageTonemap = 2, kStageCount = 3 };

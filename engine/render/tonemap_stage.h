@@ -3,6 +3,7 @@
 
 #include <vulkan/vulkan.h>
 
+#include <array>
 #include <vector>
 
 #include "vk/pipeline.h"
@@ -12,13 +13,16 @@ namespace ag {
 
 struct TonemapStage {
   vk::ComputePipeline pipeline;
-  std::vector<VkDescriptorSet> sets;  // one per frame slot
+  std::vector<VkDescriptorSet> sets;  // sets[slot * 2 + parity]: input inputs[parity]
 };
 
+// inputs[parity]: the image tonemapped on frames of that history parity (the
+// accumulated colour, or the raw colour twice without accumulation).
 TonemapStage create_tonemap_stage(const vk::Context& ctx, VkDescriptorPool pool,
-                                  const std::vector<VkBuffer>& frame_uniforms, const vk::Image& input,
-                                  const vk::Image& output);
-void record_tonemap(VkCommandBuffer cmd, const TonemapStage& st, uint32_t slot, uint32_t width, uint32_t height);
+                                  const std::vector<VkBuffer>& frame_uniforms,
+                                  const std::array<const vk::Image*, 2>& inputs, const vk::Image& output);
+void record_tonemap(VkCommandBuffer cmd, const TonemapStage& st, uint32_t slot, uint32_t parity, uint32_t width,
+                    uint32_t height);
 void destroy(const vk::Context& ctx, TonemapStage& st);
 
 }  // namespace ag

@@ -8,7 +8,7 @@ namespace ag::vk {
 
 void image_barriers(const Context& ctx, VkCommandBuffer cmd, const ImageBarrier* barriers, uint32_t count) {
   // A fixed array: this runs every frame and should not allocate.
-  constexpr uint32_t kMax = 8;
+  constexpr uint32_t kMax = 16;
   assert(count <= kMax);
   VkImageMemoryBarrier2 b[kMax];
   for (uint32_t i = 0; i < count; ++i) {

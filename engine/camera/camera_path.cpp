@@ -1,0 +1,160 @@
+#include "camera/camera_path.h"
+
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "io/atomic_file.h"
+#include "util/error.h"
+
+namespace ag {
+namespace {
+
+using json = nlohmann::json;
+
+glm::vec3 rotate_about_y(const glm::vec3& v, float degrees) {
+  // Right-handed rotation about +y: counter-clockwise seen from above.
+  float a = glm::radians(degrees), c = std::cos(a), s = std::sin(a);
+  return {c * v.x + s * v.z, v.y, -s * v.x + c * v.z};
+}
+
+glm::vec3 read_vec3(const json& j, const std::string& where) {
+  if (!j.is_array() || j.size() != 3) throw InputError(where + ": must be an array of 3 numbers");
+  glm::vec3 v;
+  for (int i = 0; i < 3; ++i) {
+    if (!j[i].is_number()) throw InputError(where + ": must be an array of 3 numbers");
+    v[i] = j[i].get<float>();
+    if (!std::isfinite(v[i])) throw InputError(where + ": must be finite");
+  }
+  return v;
+}
+
+std::vector<CameraPose> read_path_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open camera-path file");
+  json root;
+  try {
+    root = json::parse(in);
+  } catch (const json::exception& e) {
+    throw InputError(path + ": malformed JSON: " + e.what());
+  }
+  if (!root.is_object() || root.value("format", "") != "afterglow-camera-path")
+    throw InputError(path + ": format: must be \"afterglow-camera-path\"");
+  for (auto it = root.begin(); it != root.end(); ++it)
+    if (it.key() != "format" && it.key() != "version" && it.key() != "frames" && it.key() != "settings")
+      throw InputError(path + ": " + it.key() + ": unknown field (allowed: format, version, frames, settings)");
+  if (root.value("version", 0) != 1) throw InputError(path + ": version: must be 1");
+  if (!root.contains("frames") || !root["frames"].is_array() || root["frames"].empty())
+    throw InputError(path + ": frames: must be a non-empty array of poses");
+  std::vector<CameraPose> poses;
+  for (size_t i = 0; i < root["frames"].size(); ++i) {
+    const json& f = root["frames"][i];
+    std::string where = path + ": frames[" + std::to_string(i) + "]";
+    if (!f.is_object()) throw InputError(where + ": must be an object");
+    for (const char* key : {"position", "look_at", "up", "vfov"})
+      if (!f.contains(key)) throw InputError(where + "." + key + ": missing");
+    CameraPose p;
+    p.position = read_vec3(f["position"], where + ".position");
+    p.look_at = read_vec3(f["look_at"], where + ".look_at");
+    p.up = read_vec3(f["up"], where + ".up");
+    if (!f["vfov"].is_number()) throw InputError(where + ".vfov: must be a number");
+    p.vfov_deg = f["vfov"].get<float>();
+    if (!(p.vfov_deg > 0 && p.vfov_deg < 180)) throw InputError(where + ".vfov: must be in (0, 180) degrees");
+    glm::vec3 view = p.look_at - p.position;
+    if (!(glm::length(view) > 0)) throw InputError(where + ".look_at: must differ from position");
+    if (glm::length(glm::cross(glm::normalize(view), p.up)) < 1e-6f)
+      throw InputError(where + ".up: must not be zero or parallel to the view direction");
+    poses.push_back(p);
+  }
+  return poses;
+}
+
+}  // namespace
+
+CameraPose CameraPath::pose(const CameraPose& base, uint32_t frame) const {
+  CameraPose p = base;
+  const float k = float(frame) * amount;
+  switch (kind) {
+    case Kind::kStatic:
+      break;
+    case Kind::kOrbit:
+      p.position = base.look_at + rotate_about_y(base.position - base.look_at, k);
+      p.up = rotate_about_y(base.up, k);
+      break;
+    case Kind::kPan:
+      p.look_at = base.position + rotate_about_y(base.look_at - base.position, k);
+      p.up = rotate_about_y(base.up, k);
+      break;
+    case Kind::kDolly: {
+      glm::vec3 f = glm::normalize(base.look_at - base.position);
+      p.position += k * f;
+      p.look_at += k * f;
+      break;
+    }
+    case Kind::kTruck: {
+      glm::vec3 r = glm::normalize(glm::cross(base.look_at - base.position, base.up));
+      p.position += k * r;
+      p.look_at += k * r;
+      break;
+    }
+    case Kind::kFile:
+      p = poses[std::min<size_t>(frame, poses.size() - 1)];
+      break;
+  }
+  return p;
+}
+
+CameraPath parse_camera_path(const std::string& spec, const std::string& flag) {
+  CameraPath path;
+  path.spec = spec;
+  if (spec == "static") return path;
+  auto colon = spec.find(':');
+  if (colon != std::string::npos) {
+    std::string kind = spec.substr(0, colon), value = spec.substr(colon + 1);
+    const std::pair<const char*, CameraPath::Kind> kinds[] = {{"orbit", CameraPath::Kind::kOrbit},
+                                                              {"pan", CameraPath::Kind::kPan},
+                                                              {"dolly", CameraPath::Kind::kDolly},
+                                                              {"truck", CameraPath::Kind::kTruck}};
+    for (const auto& [name, k] : kinds) {
+      if (kind != name) continue;
+      char* end = nullptr;
+      double v = std::strtod(value.c_str(), &end);
+      if (value.empty() || *end != '\0' || !std::isfinite(v))
+        throw InputError(flag + ": " + spec + ": expected a finite number after '" + kind + ":'");
+      path.kind = k;
+      path.amount = float(v);
+      return path;
+    }
+  }
+  std::ifstream probe(spec);
+  if (!probe)
+    throw InputError(flag + ": " + spec +
+                     ": neither static, orbit:DEG, pan:DEG, dolly:METRES, truck:METRES nor a readable file");
+  path.kind = CameraPath::Kind::kFile;
+  path.poses = read_path_file(spec);
+  return path;
+}
+
+void write_camera_path(const std::string& path, const std::vector<CameraPose>& poses) {
+  json frames = json::array();
+  for (const auto& p : poses)
+    frames.push_back({{"position", {p.position.x, p.position.y, p.position.z}},
+                      {"look_at", {p.look_at.x, p.look_at.y, p.look_at.z}},
+                      {"up", {p.up.x, p.up.y, p.up.z}},
+                      {"vfov", p.vfov_deg}});
+  json root = {{"format", "afterglow-camera-path"}, {"version", 1}, {"frames", frames}};
+  io::write_atomically(path, [&](const std::string& temp) {
+    std::ofstream out(temp);
+    out << root.dump(1) << "\n";
+    if (!out) throw InputError(path + ": cannot write camera path");
+  });
+}
+
+bool is_camera_cut(const CameraPose& a, const CameraPose& b, float threshold) {
+  if (a.vfov_deg != b.vfov_deg) return true;
+  float focus = glm::length(a.look_at - a.position);
+  return glm::length(b.position - a.position) > threshold * focus;
+}
+
+}  // namespace ag

@@ -1,0 +1,64 @@
+#include "render/accumulate_stage.h"
+
+#include "shared.h"
+#include "vk/context.h"
+
+namespace ag {
+
+AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, bool debug, VkDescriptorPool pool,
+                                        const std::vector<VkBuffer>& frame_uniforms, const AccumulateInputs& in) {
+  AccumulateStage st;
+  const auto image = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
+  const std::vector<VkDescriptorType> bindings = {
+      VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kAcBindingFrame
+      image, image,                       // colour, distance
+      image, image,                       // history in
+      image, image,                       // history out
+      image,                              // mask
+      image, image,                       // debug colour, debug distance
+  };
+  const uint32_t dbg = debug ? 1u : 0u;
+  st.plain = vk::create_compute_pipeline(ctx, "accumulate.comp.spv", bindings,
+                                         {{gpu::kSpecAccumMode, gpu::kAccumPlain}, {gpu::kSpecAccumDebug, dbg}});
+  if (mode == gpu::kAccumReproject)
+    st.reproject = vk::create_compute_pipeline(
+        ctx, "accumulate.comp.spv", bindings, {{gpu::kSpecAccumMode, gpu::kAccumReproject}, {gpu::kSpecAccumDebug, dbg}});
+
+  const uint32_t slots = uint32_t(frame_uniforms.size());
+  st.sets = vk::allocate_sets(ctx, pool, st.plain.set_layout, 2 * slots);
+  for (uint32_t slot = 0; slot < slots; ++slot)
+    for (uint32_t parity = 0; parity < 2; ++parity) {
+      const HistoryImages& h = *in.history;
+      vk::write_descriptors(ctx, st.sets[slot * 2 + parity],
+                            {
+                                {gpu::kAcBindingFrame, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, frame_uniforms[slot]},
+                                {gpu::kAcBindingColour, image, VK_NULL_HANDLE, in.colour->view},
+                                {gpu::kAcBindingDistance, image, VK_NULL_HANDLE, in.distance->view},
+                                {gpu::kAcBindingHistIn, image, VK_NULL_HANDLE, h.colour[parity].view},
+                                {gpu::kAcBindingHistDistIn, image, VK_NULL_HANDLE, h.distance[parity].view},
+                                {gpu::kAcBindingHistOut, image, VK_NULL_HANDLE, h.colour[1 - parity].view},
+                                {gpu::kAcBindingHistDistOut, image, VK_NULL_HANDLE, h.distance[1 - parity].view},
+                                {gpu::kAcBindingMask, image, VK_NULL_HANDLE, in.mask->view},
+                                {gpu::kAcBindingDebugColour, image, VK_NULL_HANDLE, in.debug_colour->view},
+                                {gpu::kAcBindingDebugDist, image, VK_NULL_HANDLE, in.debug_distance->view},
+                            });
+    }
+  return st;
+}
+
+void record_accumulate(VkCommandBuffer cmd, const AccumulateStage& st, uint32_t slot, uint32_t parity, bool still,
+                       uint32_t width, uint32_t height) {
+  const vk::ComputePipeline& p = (still || !st.reproject.pipeline) ? st.plain : st.reproject;
+  // Each invocation covers kAccumPixelsPerInvocation pixels of a row.
+  vk::dispatch_2d(cmd, p, st.sets[slot * 2 + parity], width, height, gpu::kTileX * gpu::kAccumPixelsPerInvocation,
+                  gpu::kTileY);
+}
+
+void destroy(const vk::Context& ctx, AccumulateStage& st) {
+  vk::destroy(ctx, st.reproject);
+  // The two pipelines were created with identical layouts; each owns its own.
+  vk::destroy(ctx, st.plain);
+  st.sets.clear();
+}
+
+}  // namespace ag

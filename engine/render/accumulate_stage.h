@@ -1,0 +1,45 @@
+// accumulate_stage.h: the reprojection-accumulate pipelines (plain and
+// reproject, specialised), their descriptor sets and their dispatch. History is
+// ping-ponged: frame parity p reads history[p] and writes history[1 - p].
+#pragma once
+
+#include <vulkan/vulkan.h>
+
+#include <array>
+#include <vector>
+
+#include "vk/pipeline.h"
+#include "vk/resources.h"
+
+namespace ag {
+
+struct HistoryImages {
+  std::array<vk::Image, 2> colour;    // rgba32f: rgb accumulated, a = frames accumulated
+  std::array<vk::Image, 2> distance;  // r32f: first-hit distance of the frame that wrote it
+};
+
+struct AccumulateInputs {
+  const vk::Image* colour;
+  const vk::Image* distance;
+  const HistoryImages* history;
+  const vk::Image* mask;
+  const vk::Image* debug_colour;  // may be the same as a real target when debug is off (never written)
+  const vk::Image* debug_distance;
+};
+
+struct AccumulateStage {
+  vk::ComputePipeline plain;
+  vk::ComputePipeline reproject;  // absent for mode plain
+  // sets[slot * 2 + parity]; both pipelines share one set layout
+  std::vector<VkDescriptorSet> sets;
+};
+
+AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, bool debug, VkDescriptorPool pool,
+                                        const std::vector<VkBuffer>& frame_uniforms, const AccumulateInputs& in);
+// still: the camera did not move, so the plain pipeline gives the same result
+// without the reprojection arithmetic.
+void record_accumulate(VkCommandBuffer cmd, const AccumulateStage& st, uint32_t slot, uint32_t parity, bool still,
+                       uint32_t width, uint32_t height);
+void destroy(const vk::Context& ctx, AccumulateStage& st);
+
+}  // namespace ag

@@ -1,0 +1,133 @@
+#version 460
+// accumulate.comp: temporal accumulation with spatiotemporal reprojection (the
+// paper's method). Per pixel: rebuild the world point from this camera's
+// inverse view-projection and the first-hit distance, project it with the
+// previous camera's view-projection, fetch the history there (bilinear, each
+// tap checked against its stored distance), and blend. Rejected pixels start
+// over from this frame's sample alone.
+#extension GL_GOOGLE_include_directive : require
+
+#include "shared.h"
+
+layout(local_size_x = kTileX, local_size_y = kTileY) in;
+
+layout(constant_id = kSpecAccumMode) const uint kMode = kAccumReproject;
+layout(constant_id = kSpecAccumDebug) const uint kDebug = 0;
+
+layout(std140, binding = kAcBindingFrame) uniform FrameBlock { FrameUniforms u; };
+layout(binding = kAcBindingColour, rgba32f) uniform readonly image2D in_colour;
+layout(binding = kAcBindingDistance, r32f) uniform readonly image2D in_distance;
+layout(binding = kAcBindingHistIn, rgba32f) uniform readonly image2D hist_in;
+layout(binding = kAcBindingHistDistIn, r32f) uniform readonly image2D hist_dist_in;
+layout(binding = kAcBindingHistOut, rgba32f) uniform writeonly image2D hist_out;
+layout(binding = kAcBindingHistDistOut, r32f) uniform writeonly image2D hist_dist_out;
+layout(binding = kAcBindingMask, r32ui) uniform writeonly uimage2D mask_out;
+layout(binding = kAcBindingDebugColour, rgba32f) uniform writeonly image2D debug_colour;
+layout(binding = kAcBindingDebugDist, r32f) uniform writeonly image2D debug_dist;
+
+// Bit tests, not isnan/isinf: those may be folded away by compilers that
+// assume no NaN without explicit float controls.
+bool is_finite(float x) { return (floatBitsToUint(x) & 0x7f800000u) != 0x7f800000u; }
+bool is_finite3(vec3 c) { return is_finite(c.x) && is_finite(c.y) && is_finite(c.z); }
+bool is_sky(float t) { return floatBitsToUint(t) == 0x7f800000u; }  // +infinity
+
+struct History {
+  vec4 colour;    // rgb accumulated, a = frames accumulated
+  float distance; // history distance at the reprojected position (debug view)
+  bool valid;
+};
+
+// The paper's reprojection. Camera-relative throughout: q is the hit point
+// relative to the previous camera, so positions far from the origin keep
+// their precision.
+History reproject(ivec2 pix, float t, inout uint mask) {
+  History h = History(vec4(0.0), 0.0, false);
+  vec2 size = vec2(u.width, u.height);
+  vec2 ndc = (vec2(pix) + 0.5) / size * 2.0 - 1.0;
+  vec3 dir = normalize((u.inv_view_proj * vec4(ndc, 1.0, 1.0)).xyz);
+  bool sky = is_sky(t);
+  // The sky is a point at infinity: only the direction reprojects.
+  vec4 q = sky ? vec4(dir, 0.0) : vec4(dir * t + u.cam_delta.xyz, 1.0);
+  vec4 clip = u.prev_view_proj * q;
+  // Continuous pixel coordinates in the previous image, pixel centres at integers.
+  vec2 p = (clip.xy / clip.w * 0.5 + 0.5) * size - 0.5;
+  if (!(clip.w > 0.0) || any(lessThan(p, vec2(-0.5))) || any(greaterThan(p, size - 0.5))) {
+    mask |= kMaskOffscreen;
+    return h;
+  }
+  float expected = sky ? 0.0 : length(q.xyz);  // |P - C_old|
+  ivec2 base = ivec2(floor(p));
+  vec2 f = p - vec2(base);
+  float weight_sum = 0.0;
+  for (int k = 0; k < 4; ++k) {
+    ivec2 o = ivec2(k & 1, k >> 1);
+    ivec2 tap = clamp(base + o, ivec2(0), ivec2(size) - 1);
+    float w = (o.x == 1 ? f.x : 1.0 - f.x) * (o.y == 1 ? f.y : 1.0 - f.y);
+    float tap_t = imageLoad(hist_dist_in, tap).r;
+    // The reject test of the paper, relative so that it is scale invariant.
+    bool same = sky ? is_sky(tap_t) : abs(tap_t - expected) <= u.reject_threshold * expected;
+    w = same ? w : 0.0;
+    vec4 c = imageLoad(hist_in, tap);
+    h.colour += w * c;
+    h.distance += same ? w * tap_t : 0.0;
+    weight_sum += w;
+  }
+  if (weight_sum < 1e-3) {
+    mask |= kMaskDistance;
+    return h;
+  }
+  h.colour /= weight_sum;
+  h.distance = sky ? t : h.distance / weight_sum;
+  h.valid = true;
+  return h;
+}
+
+History same_pixel(ivec2 pix) {
+  return History(imageLoad(hist_in, pix), kDebug != 0u ? imageLoad(hist_dist_in, pix).r : 0.0, true);
+}
+
+void accumulate_pixel(ivec2 pix) {
+  vec3 c = imageLoad(in_colour, pix).rgb;
+  float t = imageLoad(in_distance, pix).r;
+  uint mask = 0u;
+
+  History h = History(vec4(0.0), 0.0, false);
+  if (u.history_valid == 0u) {
+    mask |= kMaskReset;
+  } else {
+    h = kMode == kAccumPlain ? same_pixel(pix) : reproject(pix, t, mask);
+  }
+  float n = h.valid ? h.colour.a : 0.0;
+  // Fixed alpha (the paper's blend), or auto: the exact running mean 1/(n+1)
+  // while the camera is still, never below alpha_floor while it moves.
+  float a = u.alpha > 0.0 ? u.alpha : 1.0 / (n + 1.0);
+  if (u.alpha <= 0.0 && u.camera_still == 0u) a = max(a, u.alpha_floor);
+
+  vec4 result;
+  if (!is_finite3(c)) {
+    // A NaN or Inf sample never enters the history: keep the history as it was.
+    mask |= kMaskNanReplaced;
+    result = h.valid ? h.colour : vec4(0.0);
+  } else if (h.valid) {
+    result = vec4(mix(h.colour.rgb, c, a), n + 1.0);
+  } else {
+    result = vec4(c, 1.0);
+  }
+  imageStore(hist_out, pix, result);
+  imageStore(hist_dist_out, pix, vec4(t));
+  imageStore(mask_out, pix, uvec4(mask | (h.valid ? kMaskAccepted : 0u)));
+  if (kDebug != 0u) {
+    imageStore(debug_colour, pix, h.colour);
+    imageStore(debug_dist, pix, vec4(h.valid ? h.distance : 0.0));
+  }
+}
+
+void main() {
+  uint y = gl_GlobalInvocationID.y;
+  uint x0 = gl_GlobalInvocationID.x * kAccumPixelsPerInvocation;
+  if (y >= u.height) return;
+  for (uint k = 0u; k < kAccumPixelsPerInvocation; ++k) {
+    uint x = x0 + k;
+    if (x < u.width) accumulate_pixel(ivec2(x, y));
+  }
+}
