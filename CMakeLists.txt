@@ -75,6 +75,8 @@ add_executable(afterglow
   tools/cli_common.cpp
   tools/cmd_devices.cpp
   tools/cmd_render.cpp
+  tools/render_flags.cpp
+  tools/sequence.cpp
 )
 target_compile_definitions(afterglow PRIVATE AFTERGLOW_VERSION="${PROJECT_VERSION}")
 target_compile_options(afterglow PRIVATE -Wall -Wextra -Wno-missing-field-initializers)

@@ -207,9 +207,14 @@ TEST_F(Cli, NoSuchDeviceIsExitThree) {
 // With the validation layer and synchronization validation: silence.
 TEST_F(Cli, ValidationIsSilent) {
   std::string scene = write("scene.json", kScene);
-  Result r = run("render " + scene + " --validation --frames 3 --out " + path("o.png") + " --out " + path("o.exr"));
+  Result r = run("render " + scene + " --validation --frames 30 --camera-path orbit:2 --accumulate reproject --out " +
+                 path("o.png") + " --out " + path("o.exr"));
   EXPECT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(r.err, "");
+  EXPECT_EQ(r.err.find("validation"), std::string::npos) << r.err;
+  Result every = run("render " + scene + " --validation --frames 4 --camera-path pan:1 --accumulate plain --out " +
+                     path("f_%02d.exr"));
+  EXPECT_EQ(every.code, 0) << every.err;
+  EXPECT_EQ(every.err.find("validation"), std::string::npos) << every.err;
   Result shipped = run(std::string("render ") + AFTERGLOW_SOURCE_DIR "/scenes/glass-checker.json --validation "
                        "--size 32x18 --spp 1 --out " + path("g.png"));
   EXPECT_EQ(shipped.code, 0) << shipped.err;

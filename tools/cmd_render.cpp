@@ -1,142 +1,121 @@
-// afterglow render SCENE: a headless batch render to EXR and/or PNG.
+// afterglow render SCENE: a headless batch render, one frame or a sequence,
+// to EXR and/or PNG.
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
-#include <optional>
 
-#include "camera/camera.h"
-#include "cli_common.h"
 #include "commands.h"
-#include "io/atomic_file.h"
-#include "io/image_io.h"
 #include "render/renderer.h"
-#include "scene/loader.h"
+#include "render_flags.h"
+#include "sequence.h"
 #include "util/error.h"
 
 namespace ag::cli {
 namespace {
 
-struct RenderFlags {
-  std::string scene;
-  std::string size;
-  std::optional<uint32_t> spp, max_depth, seed;
-  std::optional<float> exposure;
-  uint32_t frames = 1;
+struct RenderCommand {
+  RenderFlags flags;
   std::vector<std::string> outputs;
   bool stats = false;
-  DeviceFlags device;
+  bool resume = false;
 };
 
-RenderSettings settings_from(const Scene& scene, const RenderFlags& f) {
-  RenderSettings s;
-  s.width = scene.render.width;
-  s.height = scene.render.height;
-  s.spp = scene.render.spp;
-  s.max_depth = scene.render.max_depth;
-  s.seed = scene.render.seed;
-  s.exposure = scene.render.exposure;
-  if (!f.size.empty()) parse_size("--size", f.size, s.width, s.height);
-  if (f.spp) {
-    if (*f.spp < 1) throw InputError("--spp: must be at least 1");
-    s.spp = *f.spp;
+void print_stats(const vk::Context& ctx, const Job& job, const std::vector<FrameStats>& all) {
+  const RenderSettings& s = job.settings;
+  std::printf("device: %s (%s)\n", ctx.properties.deviceName, ctx.driver_info.c_str());
+  std::printf("size: %ux%u, spp %u, max depth %u, accumulate %s, frames %u\n", s.width, s.height, s.spp,
+              s.max_depth, accumulate_name(s.accumulate), job.frames);
+  // The first frame pays one-off costs (first touch of the images, lazy driver
+  // work): with more than one frame it is left out of the median.
+  size_t first = all.size() > 1 ? 1 : 0;
+  std::printf("GPU ms per stage, median of %zu frame(s):\n", all.size() - first);
+  for (uint32_t st = 0; st < kStageCount; ++st) {
+    std::vector<double> ms;
+    for (size_t i = first; i < all.size(); ++i)
+      if (all[i].stage_ms[st] >= 0) ms.push_back(all[i].stage_ms[st]);
+    if (ms.empty()) continue;
+    std::sort(ms.begin(), ms.end());
+    double med = ms[ms.size() / 2];
+    std::printf("%-10s %9.3f ms", stage_name(st), med);
+    if (st == kStageRaytrace) std::printf("  %.2f Msamples/s", double(s.width) * s.height * s.spp / (med * 1e3));
+    std::printf("\n");
   }
-  if (f.max_depth) {
-    if (*f.max_depth < 1) throw InputError("--max-depth: must be at least 1");
-    s.max_depth = *f.max_depth;
-  }
-  if (f.seed) s.seed = *f.seed;
-  if (f.exposure) {
-    if (!std::isfinite(*f.exposure) || std::fabs(*f.exposure) > 64.0f)
-      throw InputError("--exposure: must be a finite number of stops in [-64, 64]");
-    s.exposure = *f.exposure;
-  }
-  return s;
 }
 
-std::string stem(const std::string& path) {
-  std::string name = path.substr(path.find_last_of('/') + 1);
-  return name.substr(0, name.find_last_of('.'));
+// With --resume, the first frame whose outputs are not all on disk.
+uint32_t first_missing_frame(const RenderCommand& c, uint32_t frames) {
+  for (uint32_t f = 0; f < frames; ++f)
+    for (const auto& out : c.outputs)
+      if (!std::filesystem::exists(frame_name(out, f))) return f;
+  return frames;
 }
 
-int run_render(RenderFlags& f) {
-  Scene scene = load_scene(f.scene);
-  RenderSettings settings = settings_from(scene, f);
-  if (f.outputs.empty()) f.outputs = {"out/" + stem(f.scene) + ".exr", "out/" + stem(f.scene) + ".png"};
-  bool want_png = false;
-  for (const auto& out : f.outputs) {
-    std::string ext = io::extension(out);
-    if (ext != ".exr" && ext != ".png") throw InputError("--out: " + out + ": the name must end in .exr or .png");
-    want_png |= ext == ".png";
-    io::prepare_output(out);  // fail now, before rendering, if it cannot be written
-  }
-  // The tonemap stage runs only when a PNG is wanted.
-  settings.tonemap = want_png;
+int run_render(RenderCommand& c) {
+  Job job = make_job(c.flags);
+  std::string stem = std::filesystem::path(c.flags.scene).stem().string();
+  if (c.outputs.empty()) c.outputs = {"out/" + stem + ".exr", "out/" + stem + ".png"};
+  bool every_frame = false;
+  for (const auto& out : c.outputs) every_frame |= has_frame_pattern(out);
+  job.settings.tonemap = check_outputs(c.outputs);  // the tonemap stage runs only for PNG
 
-  vk::Context ctx(f.device.options());
-  Renderer renderer(ctx, scene, settings);
-  auto t0 = std::chrono::steady_clock::now();
+  uint32_t start = 0;  // first frame written
+  if (c.resume) {
+    if (!every_frame) throw InputError("--resume: needs an --out name with a frame number (e.g. frame_%04d.png)");
+    start = first_missing_frame(c, job.frames);
+  }
+
+  vk::Context ctx(c.flags.device.options());
+  Renderer renderer(ctx, job.scene, job.settings);
+  install_interrupt_handler();
+  Progress progress(job.frames);
   std::vector<FrameStats> all;
-  for (uint32_t i = 0; i < f.frames; ++i) {
-    renderer.submit_frame(pose_from(scene.camera), i, i + 1 == f.frames);
+  uint32_t done = 0;
+  bool stopped = false;
+  // Frames before `start` only rebuild the history (--resume): not written.
+  for (uint32_t f = 0; f < job.frames; ++f) {
+    stopped = interrupted();
+    const bool last = f + 1 == job.frames || stopped;
+    const bool write = f >= start && (every_frame || last);
+    renderer.submit_frame(job.pose(f), f, write);
+    if (write) {
+      // The read-back buffers are single: wait for this frame before the next.
+      renderer.finish();
+      write_outputs(c.outputs, f, renderer.read_back());
+    }
     for (const auto& st : renderer.take_finished()) all.push_back(st);
+    ++done;
+    progress.frame_done(uint32_t(all.size()));
+    if (last) break;
   }
   renderer.finish();
   for (const auto& st : renderer.take_finished()) all.push_back(st);
-  double wall_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  FrameImages images = renderer.read_back();
-
-  for (const auto& out : f.outputs) {
-    if (io::extension(out) == ".exr")
-      io::write_exr(out, images.width, images.height, images.colour, images.distance);
-    else
-      io::write_png(out, images.width, images.height, images.ldr);
+  progress.finish(done);
+  if (c.stats) print_stats(ctx, job, all);
+  int status = validation_status(ctx);
+  if (stopped) {
+    std::fprintf(stderr, "afterglow: interrupted after frame %u\n", done - 1);
+    return kExitInterrupted;
   }
-
-  if (f.stats) {
-    std::printf("device: %s (%s)\n", ctx.properties.deviceName, ctx.driver_info.c_str());
-    std::printf("size: %ux%u, spp %u, max depth %u\n", settings.width, settings.height, settings.spp,
-                settings.max_depth);
-    // The first frame pays one-off costs (first touch of the images, lazy
-    // driver work): with more than one frame it is left out of the median.
-    size_t first = all.size() > 1 ? 1 : 0;
-    std::printf("GPU ms per stage, median of %zu frame(s):\n", all.size() - first);
-    for (uint32_t s = 0; s < kStageCount; ++s) {
-      std::vector<double> ms;
-      for (size_t i = first; i < all.size(); ++i)
-        if (all[i].stage_ms[s] >= 0) ms.push_back(all[i].stage_ms[s]);
-      if (ms.empty()) continue;
-      std::sort(ms.begin(), ms.end());
-      double med = ms[ms.size() / 2];
-      std::printf("%-10s %9.3f ms", stage_name(s), med);
-      if (s == kStageRaytrace)
-        std::printf("  %.2f Msamples/s", double(settings.width) * settings.height * settings.spp / (med * 1e3));
-      std::printf("\n");
-    }
-    std::printf("frame wall %9.3f ms\n", wall_ms);
-  }
-  return validation_status(ctx);
+  return status;
 }
 
 }  // namespace
 
 void add_render_command(CLI::App& app, std::function<int()>& action) {
-  auto flags = std::make_shared<RenderFlags>();
-  CLI::App* cmd = app.add_subcommand("render", "render a scene headless to EXR and/or PNG");
-  cmd->add_option("scene", flags->scene, "scene file (JSON, see docs/scene-format.md)")->required();
-  cmd->add_option("--size", flags->size, "image size WIDTHxHEIGHT (default: the scene's)");
-  cmd->add_option("--spp", flags->spp, "samples per pixel (default: the scene's)");
-  cmd->add_option("--max-depth", flags->max_depth, "path segments, the camera ray included (default: the scene's)");
-  cmd->add_option("--seed", flags->seed, "random seed (default: the scene's)");
-  cmd->add_option("--exposure", flags->exposure, "exposure in stops for PNG output (default: the scene's)");
-  cmd->add_option("--out", flags->outputs,
-                  "output file, .exr (linear RGB + Z distance) or .png (tonemapped sRGB); repeatable "
+  auto c = std::make_shared<RenderCommand>();
+  CLI::App* cmd = app.add_subcommand("render", "render a scene headless to EXR and/or PNG, one frame or a sequence");
+  add_render_flags(cmd, c->flags);
+  cmd->add_option("--out", c->outputs,
+                  "output file, .exr (linear RGB + Z distance) or .png (tonemapped sRGB); repeatable; a frame "
+                  "number such as frame_%04d.png writes every frame, else only the last "
                   "(default: out/SCENE.exr and out/SCENE.png)");
-  cmd->add_option("--frames", flags->frames, "frames to render; the last one is written")->check(CLI::Range(1u, 1u << 30));
-  cmd->add_flag("--stats", flags->stats, "print each stage's GPU time and the raytrace stage's Msamples/s");
-  add_device_flags(cmd, flags->device);
-  cmd->callback([flags, &action] {
-    action = [flags] { return run_guarded([&] { return run_render(*flags); }); };
+  cmd->add_flag("--stats", c->stats, "print each stage's GPU time and the raytrace stage's Msamples/s");
+  cmd->add_flag("--resume", c->resume,
+                "skip frames whose outputs exist; the frames before the first missing one are rendered again, "
+                "unwritten, to rebuild the history");
+  cmd->callback([c, &action] {
+    action = [c] { return run_guarded([&] { return run_render(*c); }); };
   });
 }
 

@@ -1,0 +1,101 @@
+#include "render_flags.h"
+
+#include <cmath>
+
+#include "scene/loader.h"
+#include "shared.h"
+#include "util/error.h"
+
+namespace ag::cli {
+
+void add_render_flags(CLI::App* cmd, RenderFlags& f) {
+  cmd->add_option("scene", f.scene, "scene file (JSON, see docs/scene-format.md)")->required();
+  cmd->add_option("--size", f.size, "image size WIDTHxHEIGHT (default: the scene's)");
+  cmd->add_option("--spp", f.spp, "samples per pixel per frame (default: the scene's)");
+  cmd->add_option("--max-depth", f.max_depth, "path segments, the camera ray included (default: the scene's)");
+  cmd->add_option("--seed", f.seed, "random seed (default: the scene's)");
+  cmd->add_option("--exposure", f.exposure, "exposure in stops for PNG output (default: the scene's)");
+  cmd->add_option("--frames", f.frames, "frames to render (default 1, or the camera-path file's length)");
+  cmd->add_option("--camera-path", f.camera_path,
+                  "static | orbit:DEG | pan:DEG | dolly:METRES | truck:METRES | FILE (docs/camera-path.md)");
+  cmd->add_option("--accumulate", f.accumulate,
+                  "none | plain | reproject (default: reproject for sequences, none for one frame)");
+  cmd->add_option("--alpha", f.alpha, "weight of the new frame in the blend, or auto (default 0.1)");
+  cmd->add_option("--reject-threshold", f.reject_threshold,
+                  "relative distance difference that rejects history (default 0.05)");
+  cmd->add_option("--cut-threshold", f.cut_threshold,
+                  "a camera move above this fraction of the focus distance resets history (default 0.5)");
+  cmd->add_flag("--generic", f.generic, "use the all-features raytrace pipeline instead of the scene's specialisation");
+  add_device_flags(cmd, f.device);
+}
+
+uint32_t parse_accumulate(const std::string& flag, const std::string& v) {
+  if (v == "none") return gpu::kAccumNone;
+  if (v == "plain") return gpu::kAccumPlain;
+  if (v == "reproject") return gpu::kAccumReproject;
+  throw InputError(flag + ": expected none, plain or reproject, got \"" + v + "\"");
+}
+
+const char* accumulate_name(uint32_t mode) {
+  return mode == gpu::kAccumPlain ? "plain" : mode == gpu::kAccumReproject ? "reproject" : "none";
+}
+
+float parse_alpha(const std::string& flag, const std::string& v) {
+  if (v == "auto") return 0.0f;
+  char* end = nullptr;
+  double a = std::strtod(v.c_str(), &end);
+  if (v.empty() || *end != '\0' || !(a > 0.0 && a <= 1.0))
+    throw InputError(flag + ": expected auto or a number in (0, 1], got \"" + v + "\"");
+  return float(a);
+}
+
+Job make_job(const RenderFlags& f) {
+  Job job;
+  job.scene = load_scene(f.scene);
+  RenderSettings& s = job.settings;
+  const RenderDefaults& d = job.scene.render;
+  s.width = d.width;
+  s.height = d.height;
+  s.spp = d.spp;
+  s.max_depth = d.max_depth;
+  s.seed = d.seed;
+  s.exposure = d.exposure;
+  if (!f.size.empty()) parse_size("--size", f.size, s.width, s.height);
+  if (f.spp) {
+    if (*f.spp < 1 || *f.spp > (1u << 20)) throw InputError("--spp: must be in [1, 1048576]");
+    s.spp = *f.spp;
+  }
+  if (f.max_depth) {
+    if (*f.max_depth < 1 || *f.max_depth > 1024) throw InputError("--max-depth: must be in [1, 1024]");
+    s.max_depth = *f.max_depth;
+  }
+  if (f.seed) s.seed = *f.seed;
+  if (f.exposure) {
+    if (!std::isfinite(*f.exposure) || std::fabs(*f.exposure) > 64.0f)
+      throw InputError("--exposure: must be a finite number of stops in [-64, 64]");
+    s.exposure = *f.exposure;
+  }
+  job.path = parse_camera_path(f.camera_path);
+  if (f.frames) {
+    if (*f.frames < 1) throw InputError("--frames: must be at least 1");
+    job.frames = *f.frames;
+    if (job.path.kind == CameraPath::Kind::kFile && job.frames > job.path.poses.size())
+      throw InputError("--frames: " + std::to_string(job.frames) + " is more than the " +
+                       std::to_string(job.path.poses.size()) + " poses of " + f.camera_path);
+  } else if (job.path.kind == CameraPath::Kind::kFile) {
+    job.frames = uint32_t(job.path.poses.size());
+  }
+  s.accumulate = f.accumulate.empty() ? (job.frames > 1 ? gpu::kAccumReproject : gpu::kAccumNone)
+                                      : parse_accumulate("--accumulate", f.accumulate);
+  s.alpha = parse_alpha("--alpha", f.alpha);
+  if (!(f.reject_threshold > 0.0f) || !std::isfinite(f.reject_threshold))
+    throw InputError("--reject-threshold: must be a positive number");
+  s.reject_threshold = f.reject_threshold;
+  if (!(f.cut_threshold > 0.0f) || !std::isfinite(f.cut_threshold))
+    throw InputError("--cut-threshold: must be a positive number");
+  s.cut_threshold = f.cut_threshold;
+  s.generic = f.generic;
+  return job;
+}
+
+}  // namespace ag::cli

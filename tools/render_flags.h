@@ -1,0 +1,49 @@
+// render_flags.h: the flags shared by render, dump (and later bench): scene
+// overrides, accumulation and the camera path, turned into RenderSettings.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <optional>
+#include <string>
+
+#include "camera/camera_path.h"
+#include "cli_common.h"
+#include "render/settings.h"
+#include "scene/scene.h"
+
+namespace ag::cli {
+
+struct RenderFlags {
+  std::string scene;
+  std::string size;
+  std::optional<uint32_t> spp, max_depth, seed;
+  std::optional<float> exposure;
+  std::optional<uint32_t> frames;
+  std::string camera_path = "static";
+  std::string accumulate;  // "" = default: reproject for sequences, none for one frame
+  std::string alpha = "0.1";
+  float reject_threshold = 0.05f;
+  float cut_threshold = 0.5f;
+  bool generic = false;
+  DeviceFlags device;
+};
+
+void add_render_flags(CLI::App* cmd, RenderFlags& flags);
+
+struct Job {
+  Scene scene;
+  RenderSettings settings;
+  CameraPath path;
+  uint32_t frames = 1;
+  CameraPose pose(uint32_t frame) const { return path.pose(pose_from(scene.camera), frame); }
+};
+
+// Loads the scene and checks every flag; throws InputError naming the flag.
+Job make_job(const RenderFlags& flags);
+
+uint32_t parse_accumulate(const std::string& flag, const std::string& value);
+const char* accumulate_name(uint32_t mode);
+// "auto" -> 0, else a number in (0, 1].
+float parse_alpha(const std::string& flag, const std::string& value);
+
+}  // namespace ag::cli

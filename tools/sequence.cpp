@@ -1,0 +1,106 @@
+#include "sequence.h"
+
+#include <unistd.h>
+
+#include <csignal>
+#include <cstdio>
+#include <regex>
+
+#include "io/atomic_file.h"
+#include "io/image_io.h"
+#include "util/error.h"
+
+namespace ag::cli {
+
+bool has_frame_pattern(const std::string& name) {
+  static const std::regex conversion("%(0?[0-9]?)d");
+  int conversions = 0;
+  for (size_t i = 0; i < name.size(); ++i) {
+    if (name[i] != '%') continue;
+    if (i + 1 < name.size() && name[i + 1] == '%') {
+      ++i;
+      continue;
+    }
+    std::smatch m;
+    std::string rest = name.substr(i);
+    if (!std::regex_search(rest, m, conversion, std::regex_constants::match_continuous))
+      throw InputError("--out: " + name + ": only %d, %4d or %04d may follow '%' (the frame number)");
+    ++conversions;
+  }
+  if (conversions > 1) throw InputError("--out: " + name + ": at most one frame-number conversion");
+  return conversions == 1;
+}
+
+std::string frame_name(const std::string& pattern, uint32_t frame) {
+  if (!has_frame_pattern(pattern)) return pattern;
+  std::vector<char> buf(pattern.size() + 32);
+  std::snprintf(buf.data(), buf.size(), pattern.c_str(), frame);
+  return buf.data();
+}
+
+bool check_outputs(const std::vector<std::string>& outputs) {
+  bool png = false;
+  for (const auto& out : outputs) {
+    std::string ext = io::extension(out);
+    if (ext != ".exr" && ext != ".png") throw InputError("--out: " + out + ": the name must end in .exr or .png");
+    png |= ext == ".png";
+    io::prepare_output(frame_name(out, 0));  // fail now, before rendering, if it cannot be written
+  }
+  return png;
+}
+
+void write_outputs(const std::vector<std::string>& outputs, uint32_t frame, const FrameImages& img) {
+  for (const auto& out : outputs) {
+    std::string name = frame_name(out, frame);
+    if (io::extension(name) == ".exr")
+      io::write_exr(name, img.width, img.height, img.colour, img.distance);
+    else
+      io::write_png(name, img.width, img.height, img.ldr);
+  }
+}
+
+Progress::Progress(uint32_t total)
+    : total_(total), tty_(isatty(STDERR_FILENO) != 0), start_(std::chrono::steady_clock::now()) {}
+
+void Progress::frame_done(uint32_t done) {
+  if (total_ <= 1) return;
+  double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  double fps = s > 0 ? done / s : 0.0;
+  double left = fps > 0 ? (total_ - done) / fps : 0.0;
+  if (tty_) {
+    const int width = 30;
+    int filled = int(width * double(done) / total_);
+    std::fprintf(stderr, "\r[%-*s] frame %u/%u  %.1f fps  %.0f s left ", width, std::string(filled, '#').c_str(),
+                 done, total_, fps, left);
+    std::fflush(stderr);
+  } else {
+    uint32_t percent = uint32_t(100.0 * done / total_);
+    if (percent >= next_percent_ || done == total_) {
+      std::fprintf(stderr, "frame %u/%u (%u%%), %.1f fps, %.0f s left\n", done, total_, percent, fps, left);
+      while (next_percent_ <= percent) next_percent_ += 10;
+    }
+  }
+}
+
+void Progress::finish(uint32_t done) {
+  if (total_ <= 1) return;
+  double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  if (tty_) std::fprintf(stderr, "\n");
+  std::fprintf(stderr, "rendered %u frame(s) in %.2f s (%.1f fps)\n", done, s, s > 0 ? done / s : 0.0);
+}
+
+namespace {
+volatile std::sig_atomic_t g_interrupted = 0;
+void on_sigint(int) { g_interrupted = 1; }
+}  // namespace
+
+void install_interrupt_handler() {
+  struct sigaction sa {};
+  sa.sa_handler = on_sigint;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+}
+
+bool interrupted() { return g_interrupted != 0; }
+
+}  // namespace ag::cli
