@@ -75,6 +75,7 @@ add_executable(afterglow
   tools/cli_common.cpp
   tools/cmd_devices.cpp
   tools/cmd_render.cpp
+  tools/cmd_dump.cpp
   tools/render_flags.cpp
   tools/sequence.cpp
 )

@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   std::function<int()> action;
   ag::cli::add_devices_command(app, action);
   ag::cli::add_render_command(app, action);
+  ag::cli::add_dump_command(app, action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

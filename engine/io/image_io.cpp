@@ -38,6 +38,50 @@ void write_exr(const std::string& path, uint32_t width, uint32_t height, const s
   });
 }
 
+void write_exr_layers(const std::string& path, uint32_t width, uint32_t height, const std::vector<ExrLayer>& layers) {
+  write_atomically(path, [&](const std::string& temp) {
+    try {
+      Imf::Header header(static_cast<int>(width), static_cast<int>(height));
+      Imf::FrameBuffer fb;
+      for (const auto& layer : layers)
+        for (size_t c = 0; c < layer.channels.size(); ++c) {
+          std::string name = layer.name + "." + layer.channels[c];
+          header.channels().insert(name, Imf::Channel(Imf::FLOAT));
+          char* base = const_cast<char*>(reinterpret_cast<const char*>(layer.data + c));
+          fb.insert(name, Imf::Slice(Imf::FLOAT, base, layer.stride * sizeof(float),
+                                     size_t(layer.stride) * sizeof(float) * width));
+        }
+      Imf::OutputFile file(temp.c_str(), header);
+      file.setFrameBuffer(fb);
+      file.writePixels(int(height));
+    } catch (const std::exception& e) {
+      throw InputError(path + ": cannot write EXR: " + e.what());
+    }
+  });
+}
+
+std::vector<float> read_exr_channel(const std::string& path, const std::string& channel, uint32_t& width,
+                                    uint32_t& height) {
+  try {
+    Imf::InputFile file(path.c_str());
+    auto dw = file.header().dataWindow();
+    width = uint32_t(dw.max.x - dw.min.x + 1);
+    height = uint32_t(dw.max.y - dw.min.y + 1);
+    if (!file.header().channels().findChannel(channel)) throw InputError(path + ": no channel " + channel);
+    std::vector<float> data(size_t(width) * height);
+    Imf::FrameBuffer fb;
+    char* base = reinterpret_cast<char*>(data.data()) - (size_t(dw.min.x) + size_t(dw.min.y) * width) * 4;
+    fb.insert(channel, Imf::Slice(Imf::FLOAT, base, 4, 4 * size_t(width)));
+    file.setFrameBuffer(fb);
+    file.readPixels(dw.min.y, dw.max.y);
+    return data;
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw InputError(path + ": cannot read EXR: " + e.what());
+  }
+}
+
 void write_png(const std::string& path, uint32_t width, uint32_t height, const std::vector<uint8_t>& rgba8) {
   std::vector<uint8_t> rgb(size_t(width) * height * 3);
   for (size_t i = 0; i < size_t(width) * height; ++i)

@@ -11,6 +11,18 @@ namespace ag::io {
 // rgba: 4 floats per pixel (alpha is ignored); z: one float per pixel, or empty.
 void write_exr(const std::string& path, uint32_t width, uint32_t height, const std::vector<float>& rgba,
                const std::vector<float>& z);
+// A multi-layer EXR (one part, channels named LAYER.C), the frame dump's format.
+struct ExrLayer {
+  std::string name;                 // e.g. "raw"; channels become raw.R, raw.G, ...
+  std::vector<std::string> channels;  // e.g. {"R", "G", "B"} or {"Z"}
+  const float* data;                // interleaved, stride floats per pixel
+  uint32_t stride;                  // floats per pixel in data
+};
+void write_exr_layers(const std::string& path, uint32_t width, uint32_t height, const std::vector<ExrLayer>& layers);
+// Reads one channel by its full name ("mask.Y"); throws if absent.
+std::vector<float> read_exr_channel(const std::string& path, const std::string& channel, uint32_t& width,
+                                    uint32_t& height);
+
 // rgba8: 4 bytes per pixel, written as RGB.
 void write_png(const std::string& path, uint32_t width, uint32_t height, const std::vector<uint8_t>& rgba8);
 
