@@ -43,33 +43,48 @@ struct History {
 History reproject(ivec2 pix, float t, inout uint mask) {
   History h = History(vec4(0.0), 0.0, false);
   vec2 size = vec2(u.width, u.height);
-  vec2 ndc = (vec2(pix) + 0.5) / size * 2.0 - 1.0;
+  // The exact ray sample 0 traced, so P is the point whose distance we have.
+  vec2 ndc = (vec2(pix) + u.jitter.xy) / size * 2.0 - 1.0;
   vec3 dir = normalize((u.inv_view_proj * vec4(ndc, 1.0, 1.0)).xyz);
   bool sky = is_sky(t);
   // The sky is a point at infinity: only the direction reprojects.
   vec4 q = sky ? vec4(dir, 0.0) : vec4(dir * t + u.cam_delta.xyz, 1.0);
   vec4 clip = u.prev_view_proj * q;
-  // Continuous pixel coordinates in the previous image, pixel centres at integers.
-  vec2 p = (clip.xy / clip.w * 0.5 + 0.5) * size - 0.5;
-  if (!(clip.w > 0.0) || any(lessThan(p, vec2(-0.5))) || any(greaterThan(p, size - 0.5))) {
+  // Continuous coordinates in the previous image, with its sample positions
+  // (pixel + its jitter) at integers.
+  vec2 p_img = (clip.xy / clip.w * 0.5 + 0.5) * size;
+  vec2 p = p_img - u.jitter.zw;
+  if (!(clip.w > 0.0) || any(lessThan(p_img, vec2(0.0))) || any(greaterThan(p_img, size))) {
     mask |= kMaskOffscreen;
     return h;
   }
   float expected = sky ? 0.0 : length(q.xyz);  // |P - C_old|
   ivec2 base = ivec2(floor(p));
   vec2 f = p - vec2(base);
-  float weight_sum = 0.0;
+  vec4 taps[4];
+  float tap_t[4], tap_w[4];
+  float inv_interp = 0.0;
   for (int k = 0; k < 4; ++k) {
     ivec2 o = ivec2(k & 1, k >> 1);
     ivec2 tap = clamp(base + o, ivec2(0), ivec2(size) - 1);
-    float w = (o.x == 1 ? f.x : 1.0 - f.x) * (o.y == 1 ? f.y : 1.0 - f.y);
-    float tap_t = imageLoad(hist_dist_in, tap).r;
-    // The reject test of the paper, relative so that it is scale invariant.
-    bool same = sky ? is_sky(tap_t) : abs(tap_t - expected) <= u.reject_threshold * expected;
-    w = same ? w : 0.0;
-    vec4 c = imageLoad(hist_in, tap);
-    h.colour += w * c;
-    h.distance += same ? w * tap_t : 0.0;
+    tap_w[k] = (o.x == 1 ? f.x : 1.0 - f.x) * (o.y == 1 ? f.y : 1.0 - f.y);
+    tap_t[k] = imageLoad(hist_dist_in, tap).r;
+    taps[k] = imageLoad(hist_in, tap);
+    inv_interp += tap_w[k] / tap_t[k];  // 1/inf = 0 for sky taps
+  }
+  // The paper's test, relative so that it is scale invariant. First against
+  // the history distance interpolated at P's position (1/distance, which is
+  // affine across a plane in screen space): on a surface seen at a grazing
+  // angle neighbouring pixels differ by more than the threshold although P
+  // lies on the same surface. Where that fails (an edge between surfaces),
+  // each tap is tested on its own and only matching taps are used.
+  bool continuous = !sky && abs(inv_interp * expected - 1.0) <= u.reject_threshold;
+  float weight_sum = 0.0;
+  for (int k = 0; k < 4; ++k) {
+    bool same = continuous || (sky ? is_sky(tap_t[k]) : abs(tap_t[k] - expected) <= u.reject_threshold * expected);
+    float w = same ? tap_w[k] : 0.0;
+    h.colour += w * taps[k];
+    h.distance += w > 0.0 ? w * tap_t[k] : 0.0;
     weight_sum += w;
   }
   if (weight_sum < 1e-3) {

@@ -2,7 +2,7 @@
 // raytrace.comp: one path per sample. Spheres and planes, materials mixing a
 // diffuse, a metal and a dielectric lobe, absorption inside objects, spherical
 // lights that end the path. Writes the mean colour of the pixel's samples and
-// the distance to the camera ray's first hit (sample 0; +inf for the sky).
+// the distance to the first hit of sample 0's camera ray (+inf for the sky).
 #extension GL_GOOGLE_include_directive : require
 
 #include "shared.h"
@@ -151,8 +151,10 @@ void main() {
   float distance = kInfinity;
   for (uint s = 0u; s < kSpp; ++s) {
     uint rng = rng_init(u.seed, u.frame, pixel_index, s);
-    // Box filter: a uniform position inside the pixel.
+    // Box filter: a uniform position inside the pixel. Sample 0 takes the
+    // frame's shared offset (see FrameUniforms.jitter), uniform over frames.
     vec2 jitter = vec2(rng_next(rng), rng_next(rng));
+    if (s == 0u) jitter = u.jitter.xy;
     vec2 uv = (vec2(pix) + jitter) / size;
     vec3 dir = normalize(u.cam_top_left.xyz + uv.x * u.cam_horizontal.xyz + uv.y * u.cam_vertical.xyz);
     float t;

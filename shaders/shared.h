@@ -159,13 +159,18 @@ struct FrameUniforms {
   float alpha_floor;     // auto: the smallest weight while the camera moves
   float reject_threshold;// relative distance difference beyond which history is rejected
   uint pad2;
+  // Sample 0 of every pixel sits at the same offset inside its pixel this
+  // frame (a low-discrepancy sequence over frames): the distance image then
+  // belongs to known positions, so the reprojection rebuilds exactly the
+  // traced point and compares it with the old frame's exact sample positions.
+  vec4 jitter;           // xy: this frame's offset in [0, 1)^2, zw: the previous frame's
 };
 
 #ifdef __cplusplus
 static_assert(sizeof(Sphere) == 32);
 static_assert(sizeof(Plane) == 32);
 static_assert(sizeof(Material) == 96);
-static_assert(sizeof(FrameUniforms) == 128 + 16 * 10);
+static_assert(sizeof(FrameUniforms) == 128 + 16 * 11);
 static_assert(sizeof(SceneUniforms) <= 16384);
 }  // namespace ag::gpu
 #undef AG_CONST

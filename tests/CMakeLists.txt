@@ -14,9 +14,11 @@ function(afterglow_test name)
 endfunction()
 
 afterglow_test(test_render_analytic)
+afterglow_test(test_accumulate)
 # The same analytic renders again under the validation layer with
 # synchronization validation: any message fails the test.
 gtest_discover_tests(test_render_analytic TEST_PREFIX "validation." DISCOVERY_TIMEOUT 60
   PROPERTIES TIMEOUT 300 ENVIRONMENT "AFTERGLOW_TEST_VALIDATION=1")
 afterglow_test(test_scene_loader)
 afterglow_test(test_cli)
+afterglow_test(test_camera)

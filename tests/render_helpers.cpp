@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 
 namespace ag::test {
@@ -40,6 +41,48 @@ double mean_channel(const FrameImages& img, int channel, uint32_t x0, uint32_t y
   for (uint32_t y = y0; y < y1; ++y)
     for (uint32_t x = x0; x < x1; ++x, ++n) sum += img.colour[4 * (size_t(y) * img.width + x) + channel];
   return n ? sum / double(n) : 0.0;
+}
+
+}  // namespace ag::test
+
+namespace ag::test {
+
+void render_sequence(const Scene& scene, const RenderSettings& settings, const CameraPath& path, uint32_t frames,
+                     const std::vector<uint32_t>& read,
+                     const std::function<void(uint32_t, const FrameImages&)>& on_frame) {
+  Renderer renderer(context(), scene, settings);
+  for (uint32_t f = 0; f < frames; ++f) {
+    bool want = std::find(read.begin(), read.end(), f) != read.end();
+    renderer.submit_frame(path.pose(pose_from(scene.camera), f), f, want);
+    if (want) {
+      renderer.finish();
+      on_frame(f, renderer.read_back());
+    }
+  }
+  renderer.finish();
+  EXPECT_EQ(context().validation_messages(), 0u) << "validation messages were logged (see stderr)";
+}
+
+FrameImages reference(const Scene& scene, RenderSettings s, const CameraPose& pose, uint32_t spp) {
+  s.spp = spp;
+  s.accumulate = 0;
+  s.seed = s.seed + 7919u;  // independent of the noise it is compared with
+  Renderer renderer(context(), scene, s);
+  renderer.submit_frame(pose, 0, true);
+  renderer.finish();
+  return renderer.read_back();
+}
+
+double rel_mse(const std::vector<float>& x, const std::vector<float>& ref) {
+  double sum = 0;
+  size_t n = 0;
+  for (size_t i = 0; i < x.size(); ++i) {
+    if (i % 4 == 3) continue;
+    double d = double(x[i]) - ref[i];
+    sum += d * d / (double(ref[i]) * ref[i] + 0.01);
+    ++n;
+  }
+  return sum / double(n);
 }
 
 }  // namespace ag::test

@@ -27,3 +27,23 @@ Rendered render_json(const std::string& json, uint32_t width, uint32_t height, u
 double mean_channel(const FrameImages& img, int channel, uint32_t x0, uint32_t y0, uint32_t x1, uint32_t y1);
 
 }  // namespace ag::test
+
+#include <functional>
+
+#include "camera/camera_path.h"
+
+namespace ag::test {
+
+// Renders frames 0..frames-1 along path; calls on_frame(frame, images) for each
+// frame in `read` (read back, waited for). Settings come whole from the caller.
+void render_sequence(const Scene& scene, const RenderSettings& settings, const CameraPath& path, uint32_t frames,
+                     const std::vector<uint32_t>& read,
+                     const std::function<void(uint32_t, const FrameImages&)>& on_frame);
+
+// A converged image of one pose (raw colour, spp samples), for references.
+FrameImages reference(const Scene& scene, RenderSettings settings, const CameraPose& pose, uint32_t spp);
+
+// mean over pixels and RGB of (x - ref)^2 / (ref^2 + 0.01), on rgba arrays.
+double rel_mse(const std::vector<float>& x, const std::vector<float>& ref);
+
+}  // namespace ag::test

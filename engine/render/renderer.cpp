@@ -47,6 +47,24 @@ void copy_out(const vk::Buffer& b, std::vector<T>& out, size_t count) {
 
 }  // namespace
 
+glm::vec2 frame_jitter(uint32_t seed, uint32_t frame) {
+  // Halton (2, 3), rotated per seed (Cranley-Patterson) so seeds differ.
+  auto radical_inverse = [](uint32_t i, uint32_t base) {
+    double f = 1.0, r = 0.0;
+    for (; i > 0; i /= base) {
+      f /= base;
+      r += f * (i % base);
+    }
+    return r;
+  };
+  uint32_t h = seed * 747796405u + 2891336453u;
+  h = ((h >> ((h >> 28u) + 4u)) ^ h) * 277803737u;
+  h = (h >> 22u) ^ h;
+  double rx = (h & 0xffffu) / 65536.0, ry = (h >> 16) / 65536.0;
+  double x = radical_inverse(frame + 1, 2) + rx, y = radical_inverse(frame + 1, 3) + ry;
+  return glm::vec2(float(x - std::floor(x)), float(y - std::floor(y)));
+}
+
 Renderer::Renderer(vk::Context& ctx, const Scene& scene, const RenderSettings& settings)
     : ctx_(ctx), scene_(scene), settings_(settings) {
   VkCommandPoolCreateInfo pool_info{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
@@ -190,6 +208,7 @@ void Renderer::resize(uint32_t width, uint32_t height) {
   settings_.height = height;
   create_size_dependent();
   previous_pose_.reset();
+  previous_frame_.reset();
 }
 
 void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool still) {
@@ -322,6 +341,8 @@ void Renderer::submit_frame(const CameraPose& pose, uint32_t frame_index, bool r
   u.alpha = settings_.alpha;
   u.alpha_floor = settings_.alpha_floor;
   u.reject_threshold = settings_.reject_threshold;
+  const uint32_t prev_frame = previous_frame_.value_or(frame_index);
+  u.jitter = glm::vec4(frame_jitter(settings_.seed, frame_index), frame_jitter(settings_.seed, prev_frame));
   std::memcpy(slot.uniforms.mapped, &u, sizeof(u));
   slot.frame = frame_index;
   record_frame(slot, slot_index, readback, still && u.history_valid);
@@ -335,6 +356,7 @@ void Renderer::submit_frame(const CameraPose& pose, uint32_t frame_index, bool r
   slot.pending = true;
 
   previous_pose_ = pose;
+  previous_frame_ = frame_index;
   if (accumulating()) {
     parity_ = 1 - parity_;
     history_valid_ = true;

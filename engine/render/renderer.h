@@ -46,6 +46,9 @@ struct FrameImages {
   std::vector<float> history_distance;  // its distance (debug outputs only)
 };
 
+// Frame f's offset of sample 0 inside every pixel (FrameUniforms.jitter).
+glm::vec2 frame_jitter(uint32_t seed, uint32_t frame);
+
 class Renderer {
  public:
   // Two slots: the CPU records frame n+1 while the GPU runs frame n.
@@ -107,6 +110,7 @@ class Renderer {
   uint32_t parity_ = 0;
   bool history_valid_ = false;
   std::optional<CameraPose> previous_pose_;
+  std::optional<uint32_t> previous_frame_;
 
   vk::Image colour_;    // rgba32f, raytrace output
   vk::Image distance_;  // r32f, raytrace output
