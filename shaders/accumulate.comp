@@ -6,6 +6,7 @@
 // tap checked against its stored distance), and blend. Rejected pixels start
 // over from this frame's sample alone.
 #extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_control_flow_attributes : require
 
 #include "shared.h"
 
@@ -13,6 +14,7 @@ layout(local_size_x = kTileX, local_size_y = kTileY) in;
 
 layout(constant_id = kSpecAccumMode) const uint kMode = kAccumReproject;
 layout(constant_id = kSpecAccumDebug) const uint kDebug = 0;
+layout(constant_id = kSpecAccumMask) const uint kWriteMask = 1;
 
 layout(std140, binding = kAcBindingFrame) uniform FrameBlock { FrameUniforms u; };
 layout(binding = kAcBindingColour, rgba32f) uniform readonly image2D in_colour;
@@ -130,7 +132,7 @@ void accumulate_pixel(ivec2 pix) {
   }
   imageStore(hist_out, pix, result);
   imageStore(hist_dist_out, pix, vec4(t));
-  imageStore(mask_out, pix, uvec4(mask | (h.valid ? kMaskAccepted : 0u)));
+  if (kWriteMask != 0u) imageStore(mask_out, pix, uvec4(mask | (h.valid ? kMaskAccepted : 0u)));
   if (kDebug != 0u) {
     imageStore(debug_colour, pix, h.colour);
     imageStore(debug_dist, pix, vec4(h.valid ? h.distance : 0.0));
@@ -141,8 +143,8 @@ void main() {
   uint y = gl_GlobalInvocationID.y;
   uint x0 = gl_GlobalInvocationID.x * kAccumPixelsPerInvocation;
   if (y >= u.height) return;
-  for (uint k = 0u; k < kAccumPixelsPerInvocation; ++k) {
-    uint x = x0 + k;
-    if (x < u.width) accumulate_pixel(ivec2(x, y));
-  }
+  // Past the right edge the last column is done again (same values): cheaper
+  // on llvmpipe than a branch, which it would run for every pixel anyway.
+  [[unroll]] for (uint k = 0u; k < kAccumPixelsPerInvocation; ++k)
+    accumulate_pixel(ivec2(min(x0 + k, u.width - 1u), y));
 }

@@ -57,6 +57,7 @@ AG_CONST kAccumPixelsPerInvocation = 4;
 // Specialisation constants of the accumulate pipeline.
 AG_CONST kSpecAccumMode = 0;   // kAccumPlain or kAccumReproject
 AG_CONST kSpecAccumDebug = 1;  // 1: also write the reprojected history (frame dump)
+AG_CONST kSpecAccumMask = 2;   // 1: write the mask (on frames that read it back: the store costs ~5 ms at 720p)
 
 AG_CONST kAccumNone = 0u;       // the stage is not recorded
 AG_CONST kAccumPlain = 1u;      // blend with the history at the same pixel

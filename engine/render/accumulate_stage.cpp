@@ -18,14 +18,18 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
       image, image,                       // debug colour, debug distance
   };
   const uint32_t dbg = debug ? 1u : 0u;
-  st.plain = vk::create_compute_pipeline(ctx, "accumulate.comp.spv", bindings,
-                                         {{gpu::kSpecAccumMode, gpu::kAccumPlain}, {gpu::kSpecAccumDebug, dbg}});
-  if (mode == gpu::kAccumReproject)
-    st.reproject = vk::create_compute_pipeline(
-        ctx, "accumulate.comp.spv", bindings, {{gpu::kSpecAccumMode, gpu::kAccumReproject}, {gpu::kSpecAccumDebug, dbg}});
+  for (uint32_t m = 0; m < 2; ++m) {
+    st.plain[m] = vk::create_compute_pipeline(
+        ctx, "accumulate.comp.spv", bindings,
+        {{gpu::kSpecAccumMode, gpu::kAccumPlain}, {gpu::kSpecAccumDebug, dbg}, {gpu::kSpecAccumMask, m}});
+    if (mode == gpu::kAccumReproject)
+      st.reproject[m] = vk::create_compute_pipeline(
+          ctx, "accumulate.comp.spv", bindings,
+          {{gpu::kSpecAccumMode, gpu::kAccumReproject}, {gpu::kSpecAccumDebug, dbg}, {gpu::kSpecAccumMask, m}});
+  }
 
   const uint32_t slots = uint32_t(frame_uniforms.size());
-  st.sets = vk::allocate_sets(ctx, pool, st.plain.set_layout, 2 * slots);
+  st.sets = vk::allocate_sets(ctx, pool, st.plain[0].set_layout, 2 * slots);
   for (uint32_t slot = 0; slot < slots; ++slot)
     for (uint32_t parity = 0; parity < 2; ++parity) {
       const HistoryImages& h = *in.history;
@@ -47,17 +51,18 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
 }
 
 void record_accumulate(VkCommandBuffer cmd, const AccumulateStage& st, uint32_t slot, uint32_t parity, bool still,
-                       uint32_t width, uint32_t height) {
-  const vk::ComputePipeline& p = (still || !st.reproject.pipeline) ? st.plain : st.reproject;
+                       bool write_mask, uint32_t width, uint32_t height) {
+  const uint32_t m = write_mask ? 1 : 0;
+  const vk::ComputePipeline& p = (still || !st.reproject[m].pipeline) ? st.plain[m] : st.reproject[m];
   // Each invocation covers kAccumPixelsPerInvocation pixels of a row.
   vk::dispatch_2d(cmd, p, st.sets[slot * 2 + parity], width, height, gpu::kTileX * gpu::kAccumPixelsPerInvocation,
                   gpu::kTileY);
 }
 
 void destroy(const vk::Context& ctx, AccumulateStage& st) {
-  vk::destroy(ctx, st.reproject);
-  // The two pipelines were created with identical layouts; each owns its own.
-  vk::destroy(ctx, st.plain);
+  // The pipelines were created with identical layouts; each owns its own.
+  for (auto& p : st.reproject) vk::destroy(ctx, p);
+  for (auto& p : st.plain) vk::destroy(ctx, p);
   st.sets.clear();
 }
 

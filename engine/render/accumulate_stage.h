@@ -28,8 +28,9 @@ struct AccumulateInputs {
 };
 
 struct AccumulateStage {
-  vk::ComputePipeline plain;
-  vk::ComputePipeline reproject;  // absent for mode plain
+  // [0]: without the mask store, [1]: with it (frames that read the mask back).
+  std::array<vk::ComputePipeline, 2> plain;
+  std::array<vk::ComputePipeline, 2> reproject;  // absent for mode plain
   // sets[slot * 2 + parity]; both pipelines share one set layout
   std::vector<VkDescriptorSet> sets;
 };
@@ -39,7 +40,7 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
 // still: the camera did not move, so the plain pipeline gives the same result
 // without the reprojection arithmetic.
 void record_accumulate(VkCommandBuffer cmd, const AccumulateStage& st, uint32_t slot, uint32_t parity, bool still,
-                       uint32_t width, uint32_t height);
+                       bool write_mask, uint32_t width, uint32_t height);
 void destroy(const vk::Context& ctx, AccumulateStage& st);
 
 }  // namespace ag

@@ -245,7 +245,7 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
     };
     vk::image_barriers(ctx_, cmd, before_accumulate, 9);
     vk::begin_stage(ctx_, cmd, slot.timer, kStageAccumulate);
-    record_accumulate(cmd, accumulate_, slot_index, p, still, w, h);
+    record_accumulate(cmd, accumulate_, slot_index, p, still, readback, w, h);
     vk::end_stage(ctx_, cmd, slot.timer, kStageAccumulate);
     slot.recorded[kStageAccumulate] = true;
   }
