@@ -221,4 +221,78 @@ TEST_F(Cli, ValidationIsSilent) {
   EXPECT_EQ(shipped.err, "");
 }
 
+TEST_F(Cli, SequenceWritesEveryFrameAndReportsProgress) {
+  std::string scene = write("scene.json", kScene);
+  Result r = run("render " + scene + " --size 32x18 --frames 20 --camera-path orbit:2 --out " + path("f_%04d.png"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (int f = 0; f < 20; ++f) {
+    char name[16];
+    std::snprintf(name, sizeof(name), "f_%04d.png", f);
+    EXPECT_TRUE(fs::exists(path(name))) << name;
+  }
+  // Not a terminal: a plain line every 10 % and a summary.
+  EXPECT_NE(r.err.find("frame 2/20 (10%)"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("frame 20/20 (100%)"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("rendered 20 frame(s)"), std::string::npos) << r.err;
+}
+
+TEST_F(Cli, WithoutAFrameNumberOnlyTheLastFrameIsWritten) {
+  std::string scene = write("scene.json", kScene);
+  Result r = run("render " + scene + " --size 32x18 --frames 5 --out " + path("last.exr"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  expect_no_outputs({"last.exr"});
+}
+
+TEST_F(Cli, ResumeWritesOnlyMissingFramesWithTheSameHistory) {
+  std::string scene = write("scene.json", kScene);
+  const std::string args = "render " + scene + " --size 32x18 --frames 6 --camera-path orbit:3 --out " + path("f_%02d.exr");
+  ASSERT_EQ(run(args).code, 0);
+  std::string f4 = slurp(path("f_04.exr")), f5 = slurp(path("f_05.exr"));
+  auto t0 = fs::last_write_time(path("f_00.exr"));
+  fs::remove(path("f_04.exr"));
+  fs::remove(path("f_05.exr"));
+  Result r = run(args + " --resume");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(fs::last_write_time(path("f_00.exr")), t0) << "frames on disk are not written again";
+  EXPECT_EQ(slurp(path("f_04.exr")), f4) << "history rebuilt: the same bytes as the uninterrupted run";
+  EXPECT_EQ(slurp(path("f_05.exr")), f5);
+}
+
+TEST_F(Cli, ResumeNeedsAFrameNumber) {
+  std::string scene = write("scene.json", kScene);
+  expect_bad_input("render " + scene + " --frames 3 --resume --out " + path("o.exr"), {"--resume"});
+}
+
+TEST_F(Cli, BadSequenceFlags) {
+  std::string scene = write("scene.json", kScene);
+  expect_bad_input("render " + scene + " --camera-path spin:3 --out " + path("o.exr"), {"--camera-path"});
+  expect_bad_input("render " + scene + " --accumulate always --out " + path("o.exr"), {"--accumulate"});
+  expect_bad_input("render " + scene + " --alpha 1.5 --out " + path("o.exr"), {"--alpha"});
+  expect_bad_input("render " + scene + " --frames 3 --out " + path("f_%s.exr"), {"--out"});
+}
+
+TEST_F(Cli, CtrlCFinishesTheFrameWritesItAndExits130) {
+  std::string scene = write("scene.json", kScene);
+  Result r = run("render " + scene + " --size 64x36 --frames 1000000 --camera-path orbit:1 --out " + path("o.exr"),
+                 "timeout --preserve-status -s INT 1.5");
+  EXPECT_EQ(r.code, 130) << r.err;
+  EXPECT_NE(r.err.find("interrupted"), std::string::npos) << r.err;
+  auto exr = ag::io::read_exr(path("o.exr"));  // a whole file
+  EXPECT_EQ(exr.width, 64u);
+  expect_no_outputs({"o.exr"});
+}
+
+TEST_F(Cli, DumpWritesEveryPipelineImage) {
+  std::string scene = write("scene.json", kScene);
+  Result r = run("dump " + scene + " --size 32x18 --frames 2,4 --camera-path orbit:2 --out " + path("dump"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* f : {"dump/frame_0002.exr", "dump/frame_0004.exr"}) {
+    uint32_t w = 0, h = 0;
+    for (const char* ch : {"raw.R", "distance.Z", "history.R", "history_distance.Z", "mask.Y", "accumulated.R",
+                           "tonemapped.R", "nan_replaced.Y"})
+      EXPECT_EQ(ag::io::read_exr_channel(path(f), ch, w, h).size(), 32u * 18u) << f << " " << ch;
+  }
+  EXPECT_NE(r.out.find("non-finite samples replaced"), std::string::npos);
+}
+
 }  // namespace
