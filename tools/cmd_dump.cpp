@@ -82,7 +82,7 @@ int run_dump(DumpCommand& c) {
   Renderer renderer(ctx, job.scene, job.settings);
   for (uint32_t f = 0; f <= last; ++f) {
     bool dump = wanted.count(f) > 0;
-    renderer.submit_frame(job.pose(f), f, dump);
+    renderer.submit_frame(job.pose(f), f, dump, dump);
     if (!dump) continue;
     renderer.finish();
     FrameImages img = renderer.read_back();

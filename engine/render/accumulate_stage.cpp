@@ -17,15 +17,16 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
       image,                              // mask
       image, image,                       // debug colour, debug distance
   };
-  const uint32_t dbg = debug ? 1u : 0u;
-  for (uint32_t m = 0; m < 2; ++m) {
-    st.plain[m] = vk::create_compute_pipeline(
+  for (uint32_t v = 0; v < 3; ++v) {
+    if (v == kAccumWithDebug && !debug) break;
+    const uint32_t mask = v >= kAccumWithMask ? 1u : 0u, dbg = v == kAccumWithDebug ? 1u : 0u;
+    st.plain[v] = vk::create_compute_pipeline(
         ctx, "accumulate.comp.spv", bindings,
-        {{gpu::kSpecAccumMode, gpu::kAccumPlain}, {gpu::kSpecAccumDebug, dbg}, {gpu::kSpecAccumMask, m}});
+        {{gpu::kSpecAccumMode, gpu::kAccumPlain}, {gpu::kSpecAccumDebug, dbg}, {gpu::kSpecAccumMask, mask}});
     if (mode == gpu::kAccumReproject)
-      st.reproject[m] = vk::create_compute_pipeline(
+      st.reproject[v] = vk::create_compute_pipeline(
           ctx, "accumulate.comp.spv", bindings,
-          {{gpu::kSpecAccumMode, gpu::kAccumReproject}, {gpu::kSpecAccumDebug, dbg}, {gpu::kSpecAccumMask, m}});
+          {{gpu::kSpecAccumMode, gpu::kAccumReproject}, {gpu::kSpecAccumDebug, dbg}, {gpu::kSpecAccumMask, mask}});
   }
 
   const uint32_t slots = uint32_t(frame_uniforms.size());
@@ -51,9 +52,10 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
 }
 
 void record_accumulate(VkCommandBuffer cmd, const AccumulateStage& st, uint32_t slot, uint32_t parity, bool still,
-                       bool write_mask, uint32_t width, uint32_t height) {
-  const uint32_t m = write_mask ? 1 : 0;
-  const vk::ComputePipeline& p = (still || !st.reproject[m].pipeline) ? st.plain[m] : st.reproject[m];
+                       AccumulateOutputs outputs, uint32_t width, uint32_t height) {
+  uint32_t v = outputs;
+  if (!st.plain[v].pipeline) v = kAccumWithMask;  // no debug variant: the debug images are stand-ins
+  const vk::ComputePipeline& p = (still || !st.reproject[v].pipeline) ? st.plain[v] : st.reproject[v];
   // Each invocation covers kAccumPixelsPerInvocation pixels of a row.
   vk::dispatch_2d(cmd, p, st.sets[slot * 2 + parity], width, height, gpu::kTileX * gpu::kAccumPixelsPerInvocation,
                   gpu::kTileY);

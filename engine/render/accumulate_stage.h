@@ -27,20 +27,24 @@ struct AccumulateInputs {
   const vk::Image* debug_distance;
 };
 
+// What a frame's accumulate writes besides the history: the mask and the
+// reprojected history are stored only on frames that read them back.
+enum AccumulateOutputs : uint32_t { kAccumHistoryOnly = 0, kAccumWithMask = 1, kAccumWithDebug = 2 };
+
 struct AccumulateStage {
-  // [0]: without the mask store, [1]: with it (frames that read the mask back).
-  std::array<vk::ComputePipeline, 2> plain;
-  std::array<vk::ComputePipeline, 2> reproject;  // absent for mode plain
+  std::array<vk::ComputePipeline, 3> plain;      // indexed by AccumulateOutputs
+  std::array<vk::ComputePipeline, 3> reproject;  // absent for mode plain
   // sets[slot * 2 + parity]; both pipelines share one set layout
   std::vector<VkDescriptorSet> sets;
 };
 
+// debug: the debug images are full size, so the kAccumWithDebug variant exists.
 AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, bool debug, VkDescriptorPool pool,
                                         const std::vector<VkBuffer>& frame_uniforms, const AccumulateInputs& in);
 // still: the camera did not move, so the plain pipeline gives the same result
 // without the reprojection arithmetic.
 void record_accumulate(VkCommandBuffer cmd, const AccumulateStage& st, uint32_t slot, uint32_t parity, bool still,
-                       bool write_mask, uint32_t width, uint32_t height);
+                       AccumulateOutputs outputs, uint32_t width, uint32_t height);
 void destroy(const vk::Context& ctx, AccumulateStage& st);
 
 }  // namespace ag

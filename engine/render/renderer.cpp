@@ -1,5 +1,6 @@
 #include "render/renderer.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -66,7 +67,7 @@ glm::vec2 frame_jitter(uint32_t seed, uint32_t frame) {
 }
 
 Renderer::Renderer(vk::Context& ctx, const Scene& scene, const RenderSettings& settings)
-    : ctx_(ctx), scene_(scene), settings_(settings) {
+    : ctx_(ctx), scene_(scene), settings_(settings), mode_(settings.accumulate) {
   VkCommandPoolCreateInfo pool_info{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
   pool_info.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
   pool_info.queueFamilyIndex = ctx.queue_family;
@@ -104,7 +105,8 @@ void Renderer::create_size_dependent() {
     throw InputError("--size: " + std::to_string(w) + "x" + std::to_string(h) +
                      " is outside this device's image limit 1.." + std::to_string(limit));
 
-  const bool acc = accumulating();
+  // Resources follow the mode the renderer was made with, so it can switch.
+  const bool acc = settings_.accumulate != 0;
   const bool dbg = acc && settings_.debug_outputs;
   colour_ = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32G32B32A32_SFLOAT);
   distance_ = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32_SFLOAT);
@@ -145,8 +147,8 @@ void Renderer::create_size_dependent() {
                                           {&colour_, &distance_, &history_, &mask_, &debug_colour_, &debug_distance_});
   if (settings_.tonemap) {
     // Parity p writes history[1 - p]; without accumulation the raw colour.
-    std::array<const vk::Image*, 2> inputs = {acc ? &history_.colour[1] : &colour_,
-                                              acc ? &history_.colour[0] : &colour_};
+    std::array<const vk::Image*, kTonemapInputs> inputs = {acc ? &history_.colour[1] : &colour_,
+                                                           acc ? &history_.colour[0] : &colour_, &colour_};
     tonemap_ = create_tonemap_stage(ctx_, descriptor_pool_, uniform_buffers, inputs, ldr_);
   }
 
@@ -211,11 +213,24 @@ void Renderer::resize(uint32_t width, uint32_t height) {
   previous_frame_.reset();
 }
 
-void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool still) {
+void Renderer::set_accumulate(uint32_t mode) {
+  mode = std::min(mode, settings_.accumulate);
+  if (mode_ == 0 && mode != 0) history_valid_ = false;
+  mode_ = mode;
+}
+
+void Renderer::set_spp(uint32_t spp) {
+  if (spp == settings_.spp || spp == 0) return;
+  settings_.spp = spp;
+  resize(settings_.width, settings_.height);
+}
+
+void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool dump, bool still,
+                            const PresentHook* present) {
   VkCommandBuffer cmd = slot.cmd;
   const uint32_t w = settings_.width, h = settings_.height;
   const bool acc = accumulating();
-  const uint32_t p = parity_;
+  const uint32_t p = parity_;  // (the tonemap input index 2 is the raw colour)
   const vk::Image& hist_out = history_.colour[1 - p];
   VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
   begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
@@ -245,7 +260,8 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
     };
     vk::image_barriers(ctx_, cmd, before_accumulate, 9);
     vk::begin_stage(ctx_, cmd, slot.timer, kStageAccumulate);
-    record_accumulate(cmd, accumulate_, slot_index, p, still, readback, w, h);
+    const AccumulateOutputs outputs = dump ? kAccumWithDebug : readback ? kAccumWithMask : kAccumHistoryOnly;
+    record_accumulate(cmd, accumulate_, slot_index, p, still, outputs, w, h);
     vk::end_stage(ctx_, cmd, slot.timer, kStageAccumulate);
     slot.recorded[kStageAccumulate] = true;
   }
@@ -257,7 +273,7 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
     vk::ImageBarrier before_tonemap[] = {before_read(output), before_write(ldr_)};
     vk::image_barriers(ctx_, cmd, before_tonemap, 2);
     vk::begin_stage(ctx_, cmd, slot.timer, kStageTonemap);
-    record_tonemap(cmd, tonemap_, slot_index, p, w, h);
+    record_tonemap(cmd, tonemap_, slot_index, acc ? p : 2, w, h);
     vk::end_stage(ctx_, cmd, slot.timer, kStageTonemap);
     slot.recorded[kStageTonemap] = true;
   }
@@ -270,7 +286,7 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
     if (acc) {
       copies.push_back({&hist_out, &readback_colour_});
       copies.push_back({&mask_, &readback_mask_});
-      if (settings_.debug_outputs) {
+      if (dump && settings_.debug_outputs) {
         copies.push_back({&debug_colour_, &readback_debug_colour_});
         copies.push_back({&debug_distance_, &readback_debug_distance_});
       }
@@ -288,6 +304,7 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
     vk::memory_barrier(ctx_, cmd, kCopy, VK_ACCESS_2_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_2_HOST_BIT,
                        VK_ACCESS_2_HOST_READ_BIT);
   }
+  if (present && settings_.tonemap) present->record(cmd, ldr_);
   VK_CHECK(vkEndCommandBuffer(cmd));
 }
 
@@ -305,7 +322,8 @@ FrameStats Renderer::wait(Slot& slot) {
   return stats;
 }
 
-void Renderer::submit_frame(const CameraPose& pose, uint32_t frame_index, bool readback) {
+void Renderer::submit_frame(const CameraPose& pose, uint32_t frame_index, bool readback, bool dump,
+                            const PresentHook* present) {
   const uint32_t slot_index = next_slot_;
   next_slot_ = (next_slot_ + 1) % kFrameSlots;
   Slot& slot = slots_[slot_index];
@@ -345,13 +363,27 @@ void Renderer::submit_frame(const CameraPose& pose, uint32_t frame_index, bool r
   u.jitter = glm::vec4(frame_jitter(settings_.seed, frame_index), frame_jitter(settings_.seed, prev_frame));
   std::memcpy(slot.uniforms.mapped, &u, sizeof(u));
   slot.frame = frame_index;
-  record_frame(slot, slot_index, readback, still && u.history_valid);
+  record_frame(slot, slot_index, readback, dump, still && u.history_valid, present);
 
   VkCommandBufferSubmitInfo cb{VK_STRUCTURE_TYPE_COMMAND_BUFFER_SUBMIT_INFO};
   cb.commandBuffer = slot.cmd;
   VkSubmitInfo2 submit{VK_STRUCTURE_TYPE_SUBMIT_INFO_2};
   submit.commandBufferInfoCount = 1;
   submit.pCommandBufferInfos = &cb;
+  // The present blit writes the swapchain image only after it is acquired;
+  // presentation waits for the whole frame.
+  VkSemaphoreSubmitInfo wait{VK_STRUCTURE_TYPE_SEMAPHORE_SUBMIT_INFO};
+  VkSemaphoreSubmitInfo signal{VK_STRUCTURE_TYPE_SEMAPHORE_SUBMIT_INFO};
+  if (present) {
+    wait.semaphore = present->wait;
+    wait.stageMask = VK_PIPELINE_STAGE_2_BLIT_BIT;
+    signal.semaphore = present->signal;
+    signal.stageMask = VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT;
+    submit.waitSemaphoreInfoCount = 1;
+    submit.pWaitSemaphoreInfos = &wait;
+    submit.signalSemaphoreInfoCount = 1;
+    submit.pSignalSemaphoreInfos = &signal;
+  }
   VK_CHECK(ctx_.queue_submit2(ctx_.queue, 1, &submit, slot.fence));
   slot.pending = true;
 
@@ -385,7 +417,7 @@ FrameImages Renderer::read_back() const {
   if (accumulating()) {
     copy_out(readback_colour_, out.colour, 4 * n);
     copy_out(readback_mask_, out.mask, n);
-    if (settings_.debug_outputs) {
+    if (readback_debug_colour_.mapped) {  // the renderer keeps debug outputs
       copy_out(readback_debug_colour_, out.history, 4 * n);
       copy_out(readback_debug_distance_, out.history_distance, n);
     }

@@ -8,6 +8,7 @@
 #include <vulkan/vulkan.h>
 
 #include <array>
+#include <functional>
 #include <cstdint>
 #include <optional>
 #include <vector>
@@ -46,6 +47,15 @@ struct FrameImages {
   std::vector<float> history_distance;  // its distance (debug outputs only)
 };
 
+// What presentation adds to a frame (the window): the submit waits for the
+// swapchain image and signals when the frame is done, and record() appends the
+// commands that bring the rgba8 image to the swapchain image.
+struct PresentHook {
+  VkSemaphore wait = VK_NULL_HANDLE;    // signalled by vkAcquireNextImageKHR
+  VkSemaphore signal = VK_NULL_HANDLE;  // waited for by vkQueuePresentKHR
+  std::function<void(VkCommandBuffer cmd, const vk::Image& ldr)> record;
+};
+
 // Frame f's offset of sample 0 inside every pixel (FrameUniforms.jitter).
 glm::vec2 frame_jitter(uint32_t seed, uint32_t frame);
 
@@ -61,10 +71,21 @@ class Renderer {
 
   // Records and submits one frame seen from pose. With readback, the frame
   // also copies its images to host memory, for read_back() once it finished.
-  void submit_frame(const CameraPose& pose, uint32_t frame_index, bool readback);
+  // With debug outputs (RenderSettings::debug_outputs) and dump, it also
+  // keeps the reprojected history. A present hook brings it to the window.
+  void submit_frame(const CameraPose& pose, uint32_t frame_index, bool readback, bool dump = false,
+                    const PresentHook* present = nullptr);
 
   // The next frame starts history over (the window's R key, a cut).
   void reset_history() { history_valid_ = false; }
+  // Accumulation mode from now on (shared.h kAccum*), up to the one the
+  // renderer was made with (reproject allows all three); leaving none resets history.
+  void set_accumulate(uint32_t mode);
+  uint32_t accumulate() const { return mode_; }
+  void set_alpha(float alpha) { settings_.alpha = alpha; }
+  // Samples per pixel is compiled into the raytrace pipeline: this rebuilds
+  // the size-dependent state like resize() does.
+  void set_spp(uint32_t spp);
   // New size: waits for the device, recreates the size-dependent images, resets history.
   void resize(uint32_t width, uint32_t height);
 
@@ -91,9 +112,10 @@ class Renderer {
 
   void create_size_dependent();
   void destroy_size_dependent();
-  void record_frame(Slot& slot, uint32_t slot_index, bool readback, bool still);
+  void record_frame(Slot& slot, uint32_t slot_index, bool readback, bool dump, bool still,
+                    const PresentHook* present);
   FrameStats wait(Slot& slot);
-  bool accumulating() const { return settings_.accumulate != 0; }
+  bool accumulating() const { return mode_ != 0; }
 
   vk::Context& ctx_;
   const Scene& scene_;
@@ -106,6 +128,7 @@ class Renderer {
   FrameStats last_stats_;
   std::vector<FrameStats> finished_;
 
+  uint32_t mode_ = 0;  // this frame's accumulation (<= settings_.accumulate)
   // History state: parity_ is the history image the next frame reads.
   uint32_t parity_ = 0;
   bool history_valid_ = false;

@@ -13,15 +13,16 @@ namespace ag {
 
 struct TonemapStage {
   vk::ComputePipeline pipeline;
-  std::vector<VkDescriptorSet> sets;  // sets[slot * 2 + parity]: input inputs[parity]
+  std::vector<VkDescriptorSet> sets;  // sets[slot * kTonemapInputs + input]
 };
 
-// inputs[parity]: the image tonemapped on frames of that history parity (the
-// accumulated colour, or the raw colour twice without accumulation).
+// The images a frame may tonemap: the accumulated colour of parity 0 and 1,
+// and the raw colour (no accumulation this frame).
+constexpr uint32_t kTonemapInputs = 3;
 TonemapStage create_tonemap_stage(const vk::Context& ctx, VkDescriptorPool pool,
                                   const std::vector<VkBuffer>& frame_uniforms,
-                                  const std::array<const vk::Image*, 2>& inputs, const vk::Image& output);
-void record_tonemap(VkCommandBuffer cmd, const TonemapStage& st, uint32_t slot, uint32_t parity, uint32_t width,
+                                  const std::array<const vk::Image*, kTonemapInputs>& inputs, const vk::Image& output);
+void record_tonemap(VkCommandBuffer cmd, const TonemapStage& st, uint32_t slot, uint32_t input, uint32_t width,
                     uint32_t height);
 void destroy(const vk::Context& ctx, TonemapStage& st);
 

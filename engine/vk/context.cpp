@@ -46,7 +46,8 @@ bool has_layer(const char* name) {
   return false;
 }
 
-VkInstance create_instance(bool validation, const VkDebugUtilsMessengerCreateInfoEXT* messenger) {
+VkInstance create_instance(bool validation, const VkDebugUtilsMessengerCreateInfoEXT* messenger,
+                           const std::vector<std::string>& wanted_extensions = {}) {
   tune_lavapipe_threads();
 #ifdef AFTERGLOW_SANITIZE
   keep_driver_libraries_mapped();
@@ -61,6 +62,7 @@ VkInstance create_instance(bool validation, const VkDebugUtilsMessengerCreateInf
   app.apiVersion = VK_API_VERSION_1_3;
 
   std::vector<const char*> layers, extensions;
+  for (const auto& e : wanted_extensions) extensions.push_back(e.c_str());
   // Synchronization validation finds missing barriers; the tests run with it.
   VkValidationFeatureEnableEXT enables[] = {VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT};
   VkValidationFeaturesEXT features{VK_STRUCTURE_TYPE_VALIDATION_FEATURES_EXT};
@@ -102,13 +104,21 @@ std::string type_name(VkPhysicalDeviceType t) {
   }
 }
 
-int compute_queue_family(VkPhysicalDevice pd) {
+// A family with compute (and, for the window, presentation to the surface):
+// all stages and the present blit run on that one queue.
+int compute_queue_family(VkPhysicalDevice pd, VkSurfaceKHR surface = VK_NULL_HANDLE) {
   uint32_t count = 0;
   vkGetPhysicalDeviceQueueFamilyProperties(pd, &count, nullptr);
   std::vector<VkQueueFamilyProperties> families(count);
   vkGetPhysicalDeviceQueueFamilyProperties(pd, &count, families.data());
-  for (uint32_t i = 0; i < count; ++i)
-    if (families[i].queueFlags & VK_QUEUE_COMPUTE_BIT) return int(i);
+  for (uint32_t i = 0; i < count; ++i) {
+    if (!(families[i].queueFlags & VK_QUEUE_COMPUTE_BIT)) continue;
+    if (surface) {
+      VkBool32 present = VK_FALSE;
+      if (vkGetPhysicalDeviceSurfaceSupportKHR(pd, i, surface, &present) != VK_SUCCESS || !present) continue;
+    }
+    return int(i);
+  }
   return -1;
 }
 
@@ -202,22 +212,26 @@ Context::Context(const ContextOptions& options) {
   messenger.pUserData = this;
 
   // Chained into vkCreateInstance too, so instance creation itself is checked.
-  instance = create_instance(validation, &messenger);
+  instance = create_instance(validation, &messenger, options.instance_extensions);
   if (validation) {
     auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
         vkGetInstanceProcAddr(instance, "vkCreateDebugUtilsMessengerEXT"));
     VK_CHECK(create(instance, &messenger, nullptr, &messenger_));
   }
 
+  if (options.create_surface) surface = options.create_surface(instance);
   auto devices = physical_devices(instance);
   std::vector<DeviceInfo> infos;
-  for (uint32_t i = 0; i < devices.size(); ++i) infos.push_back(describe(devices[i], i));
+  for (uint32_t i = 0; i < devices.size(); ++i) {
+    infos.push_back(describe(devices[i], i));
+    if (surface && compute_queue_family(devices[i], surface) < 0) infos.back().usable = false;
+  }
   int chosen = choose_device(infos, options.device);
   physical = devices[chosen];
   driver_info = infos[chosen].driver;
   vkGetPhysicalDeviceProperties(physical, &properties);
   vkGetPhysicalDeviceMemoryProperties(physical, &memory);
-  queue_family = uint32_t(compute_queue_family(physical));
+  queue_family = uint32_t(compute_queue_family(physical, surface));
 
   uint32_t family_count = 0;
   vkGetPhysicalDeviceQueueFamilyProperties(physical, &family_count, nullptr);
@@ -229,6 +243,7 @@ Context::Context(const ContextOptions& options) {
   const bool core13 = properties.apiVersion >= VK_API_VERSION_1_3;
   std::vector<const char*> extensions;
   if (!core13) extensions.push_back(VK_KHR_SYNCHRONIZATION_2_EXTENSION_NAME);
+  if (surface) extensions.push_back(VK_KHR_SWAPCHAIN_EXTENSION_NAME);
 
   VkPhysicalDeviceSynchronization2Features sync2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SYNCHRONIZATION_2_FEATURES};
   sync2.synchronization2 = VK_TRUE;
@@ -264,6 +279,7 @@ Context::~Context() {
     vkDeviceWaitIdle(device);
     vkDestroyDevice(device, nullptr);
   }
+  if (surface) vkDestroySurfaceKHR(instance, surface, nullptr);
   if (messenger_) {
     auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
         vkGetInstanceProcAddr(instance, "vkDestroyDebugUtilsMessengerEXT"));

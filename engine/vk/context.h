@@ -6,6 +6,7 @@
 #include <vulkan/vulkan.h>
 
 #include <atomic>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,11 @@ namespace ag::vk {
 struct ContextOptions {
   std::string device;       // "" = automatic; else an index or a substring of the device name
   bool validation = false;  // VK_LAYER_KHRONOS_validation with synchronization validation
+  // Presentation (the window only): instance extensions the surface needs, and
+  // a function that makes the surface once the instance exists. The chosen
+  // queue must then also present to it, and VK_KHR_swapchain is enabled.
+  std::vector<std::string> instance_extensions;
+  std::function<VkSurfaceKHR(VkInstance)> create_surface;
 };
 
 struct DeviceInfo {
@@ -39,6 +45,7 @@ class Context {
   VkPhysicalDevice physical = VK_NULL_HANDLE;
   VkDevice device = VK_NULL_HANDLE;
   VkQueue queue = VK_NULL_HANDLE;
+  VkSurfaceKHR surface = VK_NULL_HANDLE;  // only with ContextOptions::create_surface
   uint32_t queue_family = 0;
   VkPhysicalDeviceProperties properties{};
   VkPhysicalDeviceMemoryProperties memory{};
