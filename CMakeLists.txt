@@ -8,7 +8,8 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
-option(AFTERGLOW_WINDOW "Build the windowed viewer (needs GLFW)" OFF)
+# The viewer needs GLFW; the headless build does not. AUTO builds it when GLFW is installed.
+set(AFTERGLOW_WINDOW AUTO CACHE STRING "Build the windowed viewer: ON, OFF or AUTO (when GLFW is found)")
 option(AFTERGLOW_TESTS "Build the tests" ON)
 option(AFTERGLOW_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
@@ -25,6 +26,16 @@ find_package(CLI11 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
+if(AFTERGLOW_WINDOW STREQUAL "AUTO")
+  find_package(glfw3 3.3 QUIET)
+  set(AFTERGLOW_WITH_WINDOW ${glfw3_FOUND})
+elseif(AFTERGLOW_WINDOW)
+  find_package(glfw3 3.3 REQUIRED)
+  set(AFTERGLOW_WITH_WINDOW ON)
+else()
+  set(AFTERGLOW_WITH_WINDOW OFF)
+endif()
+message(STATUS "Afterglow viewer (GLFW): ${AFTERGLOW_WITH_WINDOW}")
 
 # --- Shaders: GLSL -> SPIR-V at build time, next to the executable ----------
 set(SHADER_OUT ${CMAKE_BINARY_DIR}/shaders)
@@ -76,12 +87,23 @@ add_executable(afterglow
   tools/cmd_devices.cpp
   tools/cmd_render.cpp
   tools/cmd_dump.cpp
+  tools/frame_dump.cpp
   tools/render_flags.cpp
   tools/sequence.cpp
 )
 target_compile_definitions(afterglow PRIVATE AFTERGLOW_VERSION="${PROJECT_VERSION}")
 target_compile_options(afterglow PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
 target_link_libraries(afterglow PRIVATE afterglow_engine CLI11::CLI11)
+
+# --- The window (engine/present) and `afterglow view` --------------------------
+if(AFTERGLOW_WITH_WINDOW)
+  add_library(afterglow_present STATIC engine/present/swapchain.cpp engine/present/window.cpp)
+  target_compile_options(afterglow_present PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
+  target_link_libraries(afterglow_present PUBLIC afterglow_engine glfw)
+  target_sources(afterglow PRIVATE tools/cmd_view.cpp)
+  target_compile_definitions(afterglow PRIVATE AFTERGLOW_WITH_WINDOW=1)
+  target_link_libraries(afterglow PRIVATE afterglow_present ${CMAKE_DL_LIBS})
+endif()
 
 if(AFTERGLOW_TESTS)
   enable_testing()

@@ -22,3 +22,9 @@ gtest_discover_tests(test_render_analytic TEST_PREFIX "validation." DISCOVERY_TI
 afterglow_test(test_scene_loader)
 afterglow_test(test_cli)
 afterglow_test(test_camera)
+
+# The viewer needs a window build and an X server: Xvfb via xvfb-run.
+find_program(XVFB_RUN xvfb-run)
+if(AFTERGLOW_WITH_WINDOW AND XVFB_RUN)
+  afterglow_test(test_view)
+endif()

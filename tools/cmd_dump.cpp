@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "commands.h"
+#include "frame_dump.h"
 #include "io/image_io.h"
 #include "render/renderer.h"
 #include "render_flags.h"
@@ -37,34 +38,6 @@ std::set<uint32_t> parse_frame_list(const std::string& text) {
   return frames;
 }
 
-void write_dump(const std::string& path, const FrameImages& img) {
-  const size_t n = size_t(img.width) * img.height;
-  std::vector<float> mask(n, 0.0f), nan_replaced(n, 0.0f), ldr(3 * n);
-  for (size_t i = 0; i < img.mask.size(); ++i) {
-    mask[i] = (img.mask[i] & gpu::kMaskAccepted) ? 1.0f : 0.0f;
-    nan_replaced[i] = (img.mask[i] & gpu::kMaskNanReplaced) ? 1.0f : 0.0f;
-  }
-  std::vector<float> reason(n, 0.0f);  // 0 accepted, 1 off screen, 2 distance, 3 reset
-  for (size_t i = 0; i < img.mask.size(); ++i) {
-    uint32_t m = img.mask[i];
-    reason[i] = (m & gpu::kMaskOffscreen) ? 1.0f : (m & gpu::kMaskDistance) ? 2.0f : (m & gpu::kMaskReset) ? 3.0f : 0.0f;
-  }
-  for (size_t i = 0; i < n; ++i)
-    for (int c = 0; c < 3; ++c) ldr[3 * i + c] = img.ldr.empty() ? 0.0f : img.ldr[4 * i + c] / 255.0f;
-  std::vector<io::ExrLayer> layers = {
-      {"raw", {"R", "G", "B"}, img.raw.data(), 4},
-      {"distance", {"Z"}, img.distance.data(), 1},
-      {"history", {"R", "G", "B", "A"}, img.history.data(), 4},
-      {"history_distance", {"Z"}, img.history_distance.data(), 1},
-      {"mask", {"Y"}, mask.data(), 1},
-      {"reject_reason", {"Y"}, reason.data(), 1},
-      {"nan_replaced", {"Y"}, nan_replaced.data(), 1},
-      {"accumulated", {"R", "G", "B", "A"}, img.colour.data(), 4},
-      {"tonemapped", {"R", "G", "B"}, ldr.data(), 3},
-  };
-  io::write_exr_layers(path, img.width, img.height, layers);
-}
-
 int run_dump(DumpCommand& c) {
   std::set<uint32_t> wanted = parse_frame_list(c.frames_list);
   RenderFlags flags = c.flags;
@@ -89,7 +62,7 @@ int run_dump(DumpCommand& c) {
     char name[32];
     std::snprintf(name, sizeof(name), "frame_%04u.exr", f);
     std::string path = (std::filesystem::path(c.out_dir) / name).string();
-    write_dump(path, img);
+    write_frame_dump(path, img);
     size_t replaced = 0, rejected = 0;
     for (uint32_t m : img.mask) {
       replaced += (m & gpu::kMaskNanReplaced) != 0;

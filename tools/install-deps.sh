@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages Afterglow builds, tests and renders with.
-# Usage: tools/install-deps.sh [--window]   (--window adds GLFW, Xvfb and xdotool)
+# Usage: tools/install-deps.sh [--headless]   (--headless leaves out GLFW, Xvfb and xdotool)
 set -euo pipefail
 
 packages=(
@@ -9,8 +9,8 @@ packages=(
   libglm-dev libopenexr-dev nlohmann-json3-dev libcli11-dev libstb-dev libgtest-dev
   python3
 )
-if [[ "${1:-}" == "--window" ]]; then
-  packages+=(libglfw3-dev xvfb xdotool)
+if [[ "${1:-}" != "--headless" ]]; then
+  packages+=(libglfw3-dev xvfb xauth xdotool librenderdoc-dev)
 fi
 
 missing=()

@@ -16,6 +16,19 @@ int main(int argc, char** argv) {
   ag::cli::add_devices_command(app, action);
   ag::cli::add_render_command(app, action);
   ag::cli::add_dump_command(app, action);
+#ifdef AFTERGLOW_WITH_WINDOW
+  ag::cli::add_view_command(app, action);
+#else
+  app.add_subcommand("view", "render a scene in a window (not in this build: configure with GLFW installed)")
+      ->allow_extras()
+      ->callback([&action] {
+        action = [] {
+          std::fprintf(stderr, "afterglow: view: this build has no window support (install libglfw3-dev and "
+                               "configure with -DAFTERGLOW_WINDOW=ON)\n");
+          return int(ag::kExitBadInput);
+        };
+      });
+#endif
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

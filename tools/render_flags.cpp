@@ -60,6 +60,15 @@ Job make_job(const RenderFlags& f) {
   s.max_depth = d.max_depth;
   s.seed = d.seed;
   s.exposure = d.exposure;
+  job.path = parse_camera_path(f.camera_path);
+  // A capture's recorded settings come before the scene's, flags after both.
+  const CameraPath::Recorded& rec = job.path.recorded;
+  if (rec.width) s.width = rec.width;
+  if (rec.height) s.height = rec.height;
+  if (rec.spp) s.spp = rec.spp;
+  if (rec.max_depth) s.max_depth = rec.max_depth;
+  if (rec.has_seed) s.seed = rec.seed;
+  if (rec.has_exposure) s.exposure = rec.exposure;
   if (!f.size.empty()) parse_size("--size", f.size, s.width, s.height);
   if (f.spp) {
     if (*f.spp < 1 || *f.spp > (1u << 20)) throw InputError("--spp: must be in [1, 1048576]");
@@ -75,7 +84,6 @@ Job make_job(const RenderFlags& f) {
       throw InputError("--exposure: must be a finite number of stops in [-64, 64]");
     s.exposure = *f.exposure;
   }
-  job.path = parse_camera_path(f.camera_path);
   if (f.frames) {
     if (*f.frames < 1) throw InputError("--frames: must be at least 1");
     job.frames = *f.frames;
@@ -85,9 +93,16 @@ Job make_job(const RenderFlags& f) {
   } else if (job.path.kind == CameraPath::Kind::kFile) {
     job.frames = uint32_t(job.path.poses.size());
   }
-  s.accumulate = f.accumulate.empty() ? (job.frames > 1 ? gpu::kAccumReproject : gpu::kAccumNone)
-                                      : parse_accumulate("--accumulate", f.accumulate);
-  s.alpha = parse_alpha("--alpha", f.alpha);
+  if (!f.accumulate.empty())
+    s.accumulate = parse_accumulate("--accumulate", f.accumulate);
+  else if (!rec.accumulate.empty())
+    s.accumulate = parse_accumulate(f.camera_path + ": settings.accumulate", rec.accumulate);
+  else
+    s.accumulate = job.frames > 1 ? gpu::kAccumReproject : gpu::kAccumNone;
+  if (f.alpha)
+    s.alpha = parse_alpha("--alpha", *f.alpha);
+  else
+    s.alpha = rec.alpha.empty() ? 0.1f : parse_alpha(f.camera_path + ": settings.alpha", rec.alpha);
   if (!(f.reject_threshold > 0.0f) || !std::isfinite(f.reject_threshold))
     throw InputError("--reject-threshold: must be a positive number");
   s.reject_threshold = f.reject_threshold;

@@ -21,7 +21,7 @@ struct RenderFlags {
   std::optional<uint32_t> frames;
   std::string camera_path = "static";
   std::string accumulate;  // "" = default: reproject for sequences, none for one frame
-  std::string alpha = "0.1";
+  std::optional<std::string> alpha;  // default 0.1
   float reject_threshold = 0.05f;
   float cut_threshold = 0.5f;
   bool generic = false;

@@ -30,7 +30,34 @@ glm::vec3 read_vec3(const json& j, const std::string& where) {
   return v;
 }
 
-std::vector<CameraPose> read_path_file(const std::string& path) {
+CameraPath::Recorded read_settings(const json& j, const std::string& path) {
+  CameraPath::Recorded r;
+  if (!j.is_object()) throw InputError(path + ": settings: must be an object");
+  auto count = [&](const char* key, uint32_t& out) {
+    if (!j.contains(key)) return;
+    if (!j[key].is_number_unsigned() || j[key].get<uint64_t>() == 0 || j[key].get<uint64_t>() > (1u << 20))
+      throw InputError(path + ": settings." + key + ": must be a whole number >= 1");
+    out = j[key].get<uint32_t>();
+  };
+  count("width", r.width);
+  count("height", r.height);
+  count("spp", r.spp);
+  count("max_depth", r.max_depth);
+  if (j.contains("seed")) {
+    if (!j["seed"].is_number_unsigned()) throw InputError(path + ": settings.seed: must be a whole number");
+    r.seed = j["seed"].get<uint32_t>();
+    r.has_seed = true;
+  }
+  if (j.contains("accumulate")) r.accumulate = j["accumulate"].get<std::string>();
+  if (j.contains("alpha")) r.alpha = j["alpha"].is_string() ? j["alpha"].get<std::string>() : j["alpha"].dump();
+  if (j.contains("exposure")) {
+    r.exposure = j["exposure"].get<float>();
+    r.has_exposure = true;
+  }
+  return r;
+}
+
+std::vector<CameraPose> read_path_file(const std::string& path, CameraPath::Recorded& recorded) {
   std::ifstream in(path);
   if (!in) throw InputError(path + ": cannot open camera-path file");
   json root;
@@ -45,6 +72,7 @@ std::vector<CameraPose> read_path_file(const std::string& path) {
     if (it.key() != "format" && it.key() != "version" && it.key() != "frames" && it.key() != "settings")
       throw InputError(path + ": " + it.key() + ": unknown field (allowed: format, version, frames, settings)");
   if (root.value("version", 0) != 1) throw InputError(path + ": version: must be 1");
+  if (root.contains("settings")) recorded = read_settings(root["settings"], path);
   if (!root.contains("frames") || !root["frames"].is_array() || root["frames"].empty())
     throw InputError(path + ": frames: must be a non-empty array of poses");
   std::vector<CameraPose> poses;
@@ -132,11 +160,12 @@ CameraPath parse_camera_path(const std::string& spec, const std::string& flag) {
     throw InputError(flag + ": " + spec +
                      ": neither static, orbit:DEG, pan:DEG, dolly:METRES, truck:METRES nor a readable file");
   path.kind = CameraPath::Kind::kFile;
-  path.poses = read_path_file(spec);
+  path.poses = read_path_file(spec, path.recorded);
   return path;
 }
 
-void write_camera_path(const std::string& path, const std::vector<CameraPose>& poses) {
+void write_camera_path(const std::string& path, const std::vector<CameraPose>& poses,
+                       const CameraPath::Recorded* settings, const std::string& scene) {
   json frames = json::array();
   for (const auto& p : poses)
     frames.push_back({{"position", {p.position.x, p.position.y, p.position.z}},
@@ -144,6 +173,17 @@ void write_camera_path(const std::string& path, const std::vector<CameraPose>& p
                       {"up", {p.up.x, p.up.y, p.up.z}},
                       {"vfov", p.vfov_deg}});
   json root = {{"format", "afterglow-camera-path"}, {"version", 1}, {"frames", frames}};
+  if (settings) {
+    root["settings"] = {{"scene", scene},
+                        {"width", settings->width},
+                        {"height", settings->height},
+                        {"spp", settings->spp},
+                        {"max_depth", settings->max_depth},
+                        {"seed", settings->seed},
+                        {"accumulate", settings->accumulate},
+                        {"alpha", settings->alpha},
+                        {"exposure", settings->exposure}};
+  }
   io::write_atomically(path, [&](const std::string& temp) {
     std::ofstream out(temp);
     out << root.dump(1) << "\n";

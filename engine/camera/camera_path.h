@@ -21,6 +21,15 @@ struct CameraPath {
   float amount = 0.0f;             // degrees or metres per frame
   std::vector<CameraPose> poses;   // kFile
   std::string spec;                // as given, for messages and reports
+  // kFile: the render settings recorded with the poses (a capture), as the
+  // file's "settings" object; flags given on the command line override them.
+  struct Recorded {
+    uint32_t width = 0, height = 0, spp = 0, max_depth = 0, seed = 0;
+    bool has_seed = false;
+    std::string accumulate, alpha;
+    float exposure = 0;
+    bool has_exposure = false;
+  } recorded;
 
   CameraPose pose(const CameraPose& base, uint32_t frame) const;
   bool is_static() const { return kind == Kind::kStatic || (amount == 0.0f && kind != Kind::kFile); }
@@ -29,8 +38,9 @@ struct CameraPath {
 // Throws InputError naming flag (e.g. "--camera-path") on a bad spec or file.
 CameraPath parse_camera_path(const std::string& spec, const std::string& flag = "--camera-path");
 
-// Writes poses as a camera-path file (atomically).
-void write_camera_path(const std::string& path, const std::vector<CameraPose>& poses);
+// Writes poses (and, for a capture, the settings) as a camera-path file, atomically.
+void write_camera_path(const std::string& path, const std::vector<CameraPose>& poses,
+                       const CameraPath::Recorded* settings = nullptr, const std::string& scene = "");
 
 // True when the step from a to b is a cut that should reset history: the
 // camera moves by more than threshold times its focus distance in one frame,

@@ -395,6 +395,11 @@ void Renderer::submit_frame(const CameraPose& pose, uint32_t frame_index, bool r
   }
 }
 
+uint32_t Renderer::wait_next_slot() {
+  wait(slots_[next_slot_]);
+  return next_slot_;
+}
+
 FrameStats Renderer::finish() {
   // Oldest first, so last_stats_ ends on the newest frame.
   for (uint32_t i = 0; i < kFrameSlots; ++i) wait(slots_[(next_slot_ + i) % kFrameSlots]);

@@ -89,6 +89,11 @@ class Renderer {
   // New size: waits for the device, recreates the size-dependent images, resets history.
   void resize(uint32_t width, uint32_t height);
 
+  // The slot the next submit_frame uses, after waiting until that slot's
+  // previous frame has finished (per-frame synchronisation: the window then
+  // reuses that slot's acquire semaphore safely).
+  uint32_t wait_next_slot();
+
   // Waits for every submitted frame; the stats of the last one.
   FrameStats finish();
   // Stats of the frames finished since the last call, oldest first.

@@ -1,0 +1,120 @@
+// The windowed viewer under Xvfb on lavapipe, driven by --script.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <regex>
+#include <sstream>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int code;
+  std::string out, err;
+};
+
+class View : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("afterglow-view-" + std::to_string(::getpid()) + "-" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& n) const { return (dir_ / n).string(); }
+  std::string write(const std::string& n, const std::string& text) const {
+    std::ofstream(path(n)) << text;
+    return path(n);
+  }
+  static std::string slurp(const std::string& p) {
+    std::ifstream in(p, std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  }
+  Result run(const std::string& cmd) const {
+    std::string full = cmd + " >" + path("o.txt") + " 2>" + path("e.txt");
+    int status = std::system(full.c_str());
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(path("o.txt")), slurp(path("e.txt"))};
+  }
+  // The viewer in a virtual X server of its own.
+  Result view(const std::string& args) const {
+    return run("xvfb-run -a -s '-screen 0 1280x1024x24' " AFTERGLOW_BIN " view " + args);
+  }
+  fs::path dir_;
+};
+
+const std::string kScene = AFTERGLOW_SOURCE_DIR "/scenes/paper.json";
+
+TEST_F(View, CaptureReplayedHeadlessGivesTheScreenshotsBytes) {
+  std::string script = write("script.txt",
+                             "5 key C\n"          // start capturing (history and frame number restart)
+                             "8 key W down\n"     // fly forward
+                             "20 key W up\n"
+                             "22 look 60 -20\n"   // mouse look
+                             "25 key D down\n"
+                             "33 key D up\n"
+                             "40 key F12\n"       // screenshot of frame 40 ...
+                             "40 key C\n"         // ... the last captured frame
+                             "45 key ESCAPE\n");
+  Result r = view(kScene + " --size 160x90 --validation --script " + script + " --out " + path("shots") +
+                  " --capture " + path("cap.json"));
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  EXPECT_EQ(r.err.find("validation"), std::string::npos) << r.err;
+  EXPECT_NE(r.out.find("captured 36 frames"), std::string::npos) << r.out;
+  ASSERT_TRUE(fs::exists(path("shots/view-0040.png"))) << r.out;
+  ASSERT_TRUE(fs::exists(path("shots/view-0040.exr")));
+  Result replay = run(std::string(AFTERGLOW_BIN) + " render " + kScene + " --camera-path " + path("cap.json") +
+                      " --out " + path("replay.png"));
+  ASSERT_EQ(replay.code, 0) << replay.err;
+  // Same settings, seed, frame numbers, poses and history: identical bytes.
+  EXPECT_EQ(slurp(path("replay.png")), slurp(path("shots/view-0040.png")));
+}
+
+TEST_F(View, ResizeResetsHistoryAndKeepsRunning) {
+  std::string script = write("script.txt", "10 resize 200 120\n30 key F9\n40 quit\n");
+  Result r = view(kScene + " --size 160x90 --validation --script " + script + " --out " + path("shots"));
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("resized to 200x120: history reset"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("viewed 40 frames"), std::string::npos) << r.out;
+  EXPECT_TRUE(fs::exists(path("shots/view-0030-dump.exr"))) << r.out;
+  EXPECT_EQ(r.err.find("validation"), std::string::npos) << r.err;
+}
+
+TEST_F(View, HundredFramesUnderValidationLogNothing) {
+  Result r = view(kScene + " --size 128x72 --validation --max-frames 100 --camera-path orbit:1");
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("viewed 100 frames"), std::string::npos) << r.out;
+  EXPECT_EQ(r.err, "");
+}
+
+TEST_F(View, KeysSwitchModesAndSettings) {
+  std::string script = write("script.txt", "3 key 1\n6 key 2\n9 key PLUS\n12 key LEFT_BRACKET\n15 key 3\n"
+                                           "18 key R\n21 key P\n22 key P\n25 scroll 2\n30 quit\n");
+  Result r = view(kScene + " --size 96x54 --validation --script " + script);
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("2 spp, reproject"), std::string::npos) << r.out;
+  EXPECT_EQ(r.err.find("validation"), std::string::npos) << r.err;
+}
+
+TEST_F(View, RenderDocFlagWithoutRenderDocGoesOn) {
+  Result r = view(kScene + " --size 64x36 --max-frames 10 --renderdoc-capture 3");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("RenderDoc"), std::string::npos) << r.err;
+}
+
+// Logged, not asserted: timings belong to benchmarks.
+TEST_F(View, LogsFpsAt640x360) {
+  Result r = view(kScene + " --size 640x360 --max-frames 60 --present immediate --camera-path orbit:0.5");
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::smatch m;
+  if (std::regex_search(r.out, m, std::regex("viewed .*"))) std::cout << "[ fps ] " << m.str() << std::endl;
+}
+
+}  // namespace

@@ -1,0 +1,36 @@
+#include "frame_dump.h"
+
+#include "io/image_io.h"
+#include "shared.h"
+
+namespace ag::cli {
+
+void write_frame_dump(const std::string& path, const FrameImages& img) {
+  const size_t n = size_t(img.width) * img.height;
+  std::vector<float> mask(n, 0.0f), nan_replaced(n, 0.0f), ldr(3 * n);
+  for (size_t i = 0; i < img.mask.size(); ++i) {
+    mask[i] = (img.mask[i] & gpu::kMaskAccepted) ? 1.0f : 0.0f;
+    nan_replaced[i] = (img.mask[i] & gpu::kMaskNanReplaced) ? 1.0f : 0.0f;
+  }
+  std::vector<float> reason(n, 0.0f);  // 0 accepted, 1 off screen, 2 distance, 3 reset
+  for (size_t i = 0; i < img.mask.size(); ++i) {
+    uint32_t m = img.mask[i];
+    reason[i] = (m & gpu::kMaskOffscreen) ? 1.0f : (m & gpu::kMaskDistance) ? 2.0f : (m & gpu::kMaskReset) ? 3.0f : 0.0f;
+  }
+  for (size_t i = 0; i < n; ++i)
+    for (int c = 0; c < 3; ++c) ldr[3 * i + c] = img.ldr.empty() ? 0.0f : img.ldr[4 * i + c] / 255.0f;
+  std::vector<io::ExrLayer> layers = {
+      {"raw", {"R", "G", "B"}, img.raw.data(), 4},
+      {"distance", {"Z"}, img.distance.data(), 1},
+      {"history", {"R", "G", "B", "A"}, img.history.data(), 4},
+      {"history_distance", {"Z"}, img.history_distance.data(), 1},
+      {"mask", {"Y"}, mask.data(), 1},
+      {"reject_reason", {"Y"}, reason.data(), 1},
+      {"nan_replaced", {"Y"}, nan_replaced.data(), 1},
+      {"accumulated", {"R", "G", "B", "A"}, img.colour.data(), 4},
+      {"tonemapped", {"R", "G", "B"}, ldr.data(), 3},
+  };
+  io::write_exr_layers(path, img.width, img.height, layers);
+}
+
+}  // namespace ag::cli
