@@ -20,9 +20,9 @@ layout(std140, binding = kAcBindingFrame) uniform FrameBlock { FrameUniforms u; 
 layout(binding = kAcBindingColour, rgba32f) uniform readonly image2D in_colour;
 layout(binding = kAcBindingDistance, r32f) uniform readonly image2D in_distance;
 layout(binding = kAcBindingHistIn, rgba32f) uniform readonly image2D hist_in;
-layout(binding = kAcBindingHistDistIn, r32f) uniform readonly image2D hist_dist_in;
+layout(binding = kAcBindingCountIn, r32f) uniform readonly image2D count_in;
 layout(binding = kAcBindingHistOut, rgba32f) uniform writeonly image2D hist_out;
-layout(binding = kAcBindingHistDistOut, r32f) uniform writeonly image2D hist_dist_out;
+layout(binding = kAcBindingCountOut, r32f) uniform writeonly image2D count_out;
 layout(binding = kAcBindingMask, r32ui) uniform writeonly uimage2D mask_out;
 layout(binding = kAcBindingDebugColour, rgba32f) uniform writeonly image2D debug_colour;
 layout(binding = kAcBindingDebugDist, r32f) uniform writeonly image2D debug_dist;
@@ -34,7 +34,8 @@ bool is_finite3(vec3 c) { return is_finite(c.x) && is_finite(c.y) && is_finite(c
 bool is_sky(float t) { return floatBitsToUint(t) == 0x7f800000u; }  // +infinity
 
 struct History {
-  vec4 colour;    // rgb accumulated, a = frames accumulated
+  vec3 colour;    // accumulated
+  float count;    // frames accumulated
   float distance; // history distance at the reprojected position (debug view)
   bool valid;
 };
@@ -43,7 +44,7 @@ struct History {
 // relative to the previous camera, so positions far from the origin keep
 // their precision.
 History reproject(ivec2 pix, float t, inout uint mask) {
-  History h = History(vec4(0.0), 0.0, false);
+  History h = History(vec3(0.0), 0.0, 0.0, false);
   vec2 size = vec2(u.width, u.height);
   // The exact ray sample 0 traced, so P is the point whose distance we have.
   vec2 ndc = (vec2(pix) + u.jitter.xy) / size * 2.0 - 1.0;
@@ -63,16 +64,16 @@ History reproject(ivec2 pix, float t, inout uint mask) {
   float expected = sky ? 0.0 : length(q.xyz);  // |P - C_old|
   ivec2 base = ivec2(floor(p));
   vec2 f = p - vec2(base);
-  vec4 taps[4];
-  float tap_t[4], tap_w[4];
+  vec4 taps[4];  // rgb, a = distance
+  ivec2 tap_xy[4];
+  float tap_w[4];
   float inv_interp = 0.0;
   for (int k = 0; k < 4; ++k) {
     ivec2 o = ivec2(k & 1, k >> 1);
-    ivec2 tap = clamp(base + o, ivec2(0), ivec2(size) - 1);
+    tap_xy[k] = clamp(base + o, ivec2(0), ivec2(size) - 1);
     tap_w[k] = (o.x == 1 ? f.x : 1.0 - f.x) * (o.y == 1 ? f.y : 1.0 - f.y);
-    tap_t[k] = imageLoad(hist_dist_in, tap).r;
-    taps[k] = imageLoad(hist_in, tap);
-    inv_interp += tap_w[k] / tap_t[k];  // 1/inf = 0 for sky taps
+    taps[k] = imageLoad(hist_in, tap_xy[k]);
+    inv_interp += tap_w[k] / taps[k].a;  // 1/inf = 0 for sky taps
   }
   // The paper's test, relative so that it is scale invariant. First against
   // the history distance interpolated at P's position (1/distance, which is
@@ -81,14 +82,22 @@ History reproject(ivec2 pix, float t, inout uint mask) {
   // lies on the same surface. Where that fails (an edge between surfaces),
   // each tap is tested on its own and only matching taps are used.
   bool continuous = !sky && abs(inv_interp * expected - 1.0) <= u.reject_threshold;
-  float weight_sum = 0.0;
+  float weight_sum = 0.0, best_w = -1.0;
+  ivec2 best = tap_xy[0];
   for (int k = 0; k < 4; ++k) {
-    bool same = continuous || (sky ? is_sky(tap_t[k]) : abs(tap_t[k] - expected) <= u.reject_threshold * expected);
+    float t_k = taps[k].a;
+    bool same = continuous || (sky ? is_sky(t_k) : abs(t_k - expected) <= u.reject_threshold * expected);
     float w = same ? tap_w[k] : 0.0;
-    h.colour += w * taps[k];
-    h.distance += w > 0.0 ? w * tap_t[k] : 0.0;
+    h.colour += w * taps[k].rgb;
+    h.distance += w > 0.0 ? w * t_k : 0.0;
     weight_sum += w;
+    if (w > best_w) {
+      best_w = w;
+      best = tap_xy[k];
+    }
   }
+  // The count of the strongest matching tap (one more read, not four).
+  h.count = imageLoad(count_in, best).r;
   if (weight_sum < 1e-3) {
     mask |= kMaskDistance;
     return h;
@@ -100,7 +109,8 @@ History reproject(ivec2 pix, float t, inout uint mask) {
 }
 
 History same_pixel(ivec2 pix) {
-  return History(imageLoad(hist_in, pix), kDebug != 0u ? imageLoad(hist_dist_in, pix).r : 0.0, true);
+  vec4 c = imageLoad(hist_in, pix);
+  return History(c.rgb, imageLoad(count_in, pix).r, c.a, true);
 }
 
 void accumulate_pixel(ivec2 pix) {
@@ -108,33 +118,37 @@ void accumulate_pixel(ivec2 pix) {
   float t = imageLoad(in_distance, pix).r;
   uint mask = 0u;
 
-  History h = History(vec4(0.0), 0.0, false);
+  History h = History(vec3(0.0), 0.0, 0.0, false);
   if (u.history_valid == 0u) {
     mask |= kMaskReset;
   } else {
     h = kMode == kAccumPlain ? same_pixel(pix) : reproject(pix, t, mask);
   }
-  float n = h.valid ? h.colour.a : 0.0;
+  float n = h.valid ? h.count : 0.0;
   // Fixed alpha (the paper's blend), or auto: the exact running mean 1/(n+1)
   // while the camera is still, never below alpha_floor while it moves.
   float a = u.alpha > 0.0 ? u.alpha : 1.0 / (n + 1.0);
   if (u.alpha <= 0.0 && u.camera_still == 0u) a = max(a, u.alpha_floor);
 
-  vec4 result;
+  vec3 result;
+  float count;
   if (!is_finite3(c)) {
     // A NaN or Inf sample never enters the history: keep the history as it was.
     mask |= kMaskNanReplaced;
-    result = h.valid ? h.colour : vec4(0.0);
+    result = h.valid ? h.colour : vec3(0.0);
+    count = n;
   } else if (h.valid) {
-    result = vec4(mix(h.colour.rgb, c, a), n + 1.0);
+    result = mix(h.colour, c, a);
+    count = n + 1.0;
   } else {
-    result = vec4(c, 1.0);
+    result = c;
+    count = 1.0;
   }
-  imageStore(hist_out, pix, result);
-  imageStore(hist_dist_out, pix, vec4(t));
+  imageStore(hist_out, pix, vec4(result, t));
+  imageStore(count_out, pix, vec4(count));
   if (kWriteMask != 0u) imageStore(mask_out, pix, uvec4(mask | (h.valid ? kMaskAccepted : 0u)));
   if (kDebug != 0u) {
-    imageStore(debug_colour, pix, h.colour);
+    imageStore(debug_colour, pix, vec4(h.colour, n));
     imageStore(debug_dist, pix, vec4(h.valid ? h.distance : 0.0));
   }
 }

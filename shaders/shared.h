@@ -42,10 +42,13 @@ AG_CONST kMaxMaterials = 64;
 AG_CONST kAcBindingFrame = 0;        // uniform FrameUniforms
 AG_CONST kAcBindingColour = 1;       // rgba32f, this frame's raw colour, read
 AG_CONST kAcBindingDistance = 2;     // r32f, this frame's first-hit distance, read
-AG_CONST kAcBindingHistIn = 3;       // rgba32f, previous accumulated colour (a = frames accumulated), read
-AG_CONST kAcBindingHistDistIn = 4;   // r32f, previous frame's distance, read
-AG_CONST kAcBindingHistOut = 5;      // rgba32f, new accumulated colour, written
-AG_CONST kAcBindingHistDistOut = 6;  // r32f, this frame's distance for the next frame, written
+// History colour and distance share one texel (rgb, a = first-hit distance of
+// the frame that wrote it): the reprojection reads four neighbours, and on
+// lavapipe every image read costs about 2.5 ms per 1280x720 pass.
+AG_CONST kAcBindingHistIn = 3;       // rgba32f, previous accumulated colour + its distance, read
+AG_CONST kAcBindingCountIn = 4;      // r32f, frames accumulated in the previous history, read
+AG_CONST kAcBindingHistOut = 5;      // rgba32f, new accumulated colour + this frame's distance, written
+AG_CONST kAcBindingCountOut = 6;     // r32f, frames accumulated in the new history, written
 AG_CONST kAcBindingMask = 7;         // r32ui, kMask* bits, written
 AG_CONST kAcBindingDebugColour = 8;  // rgba32f, reprojected history colour (frame dump only), written
 AG_CONST kAcBindingDebugDist = 9;    // r32f, reprojected history distance (frame dump only), written

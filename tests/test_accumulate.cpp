@@ -73,7 +73,8 @@ TEST(Accumulate, StaticAutoAlphaConvergesAsOneOverN) {
   double e16 = rel_mse(spp16.colour, ref.colour);
   EXPECT_NEAR(err[16] / e16, 1.0, 0.25);
   // The exact running mean: every pixel accumulated 16 frames.
-  EXPECT_EQ(acc[16].colour[3], 16.0f);
+  EXPECT_EQ(acc[16].count[0], 16.0f);
+  EXPECT_EQ(acc[16].count.back(), 16.0f);
 }
 
 // Project each pixel centre of `now` into `before`: the share that falls

@@ -27,7 +27,8 @@ void write_frame_dump(const std::string& path, const FrameImages& img) {
       {"mask", {"Y"}, mask.data(), 1},
       {"reject_reason", {"Y"}, reason.data(), 1},
       {"nan_replaced", {"Y"}, nan_replaced.data(), 1},
-      {"accumulated", {"R", "G", "B", "A"}, img.colour.data(), 4},
+      {"accumulated", {"R", "G", "B"}, img.colour.data(), 4},
+      {"count", {"Y"}, img.count.data(), 1},
       {"tonemapped", {"R", "G", "B"}, ldr.data(), 3},
   };
   io::write_exr_layers(path, img.width, img.height, layers);

@@ -12,8 +12,8 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
   const std::vector<VkDescriptorType> bindings = {
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kAcBindingFrame
       image, image,                       // colour, distance
-      image, image,                       // history in
-      image, image,                       // history out
+      image, image,                       // history in, count in
+      image, image,                       // history out, count out
       image,                              // mask
       image, image,                       // debug colour, debug distance
   };
@@ -40,9 +40,9 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
                                 {gpu::kAcBindingColour, image, VK_NULL_HANDLE, in.colour->view},
                                 {gpu::kAcBindingDistance, image, VK_NULL_HANDLE, in.distance->view},
                                 {gpu::kAcBindingHistIn, image, VK_NULL_HANDLE, h.colour[parity].view},
-                                {gpu::kAcBindingHistDistIn, image, VK_NULL_HANDLE, h.distance[parity].view},
+                                {gpu::kAcBindingCountIn, image, VK_NULL_HANDLE, h.count[parity].view},
                                 {gpu::kAcBindingHistOut, image, VK_NULL_HANDLE, h.colour[1 - parity].view},
-                                {gpu::kAcBindingHistDistOut, image, VK_NULL_HANDLE, h.distance[1 - parity].view},
+                                {gpu::kAcBindingCountOut, image, VK_NULL_HANDLE, h.count[1 - parity].view},
                                 {gpu::kAcBindingMask, image, VK_NULL_HANDLE, in.mask->view},
                                 {gpu::kAcBindingDebugColour, image, VK_NULL_HANDLE, in.debug_colour->view},
                                 {gpu::kAcBindingDebugDist, image, VK_NULL_HANDLE, in.debug_distance->view},

@@ -14,8 +14,8 @@
 namespace ag {
 
 struct HistoryImages {
-  std::array<vk::Image, 2> colour;    // rgba32f: rgb accumulated, a = frames accumulated
-  std::array<vk::Image, 2> distance;  // r32f: first-hit distance of the frame that wrote it
+  std::array<vk::Image, 2> colour;  // rgba32f: rgb accumulated, a = first-hit distance of the frame that wrote it
+  std::array<vk::Image, 2> count;   // r32f: frames accumulated
 };
 
 struct AccumulateInputs {

@@ -115,7 +115,7 @@ void Renderer::create_size_dependent() {
     // increment falls below half an ulp) and biases the mean.
     for (int i = 0; i < 2; ++i) {
       history_.colour[i] = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32G32B32A32_SFLOAT);
-      history_.distance[i] = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32_SFLOAT);
+      history_.count[i] = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32_SFLOAT);
     }
     mask_ = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32_UINT);
     // Without the frame dump the shader never writes these; 1x1 stand-ins keep
@@ -132,6 +132,7 @@ void Renderer::create_size_dependent() {
   if (acc) {
     readback_colour_ = vk::create_host_buffer(ctx_, n * 16, dst);
     readback_mask_ = vk::create_host_buffer(ctx_, n * 4, dst);
+    readback_count_ = vk::create_host_buffer(ctx_, n * 4, dst);
   }
   if (dbg) {
     readback_debug_colour_ = vk::create_host_buffer(ctx_, n * 16, dst);
@@ -160,8 +161,8 @@ void Renderer::create_size_dependent() {
   begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
   VK_CHECK(vkBeginCommandBuffer(cmd, &begin));
   std::vector<vk::ImageBarrier> init;
-  for (const vk::Image* img : {&colour_, &distance_, &history_.colour[0], &history_.colour[1], &history_.distance[0],
-                               &history_.distance[1], &mask_, &debug_colour_, &debug_distance_, &ldr_})
+  for (const vk::Image* img : {&colour_, &distance_, &history_.colour[0], &history_.colour[1], &history_.count[0],
+                               &history_.count[1], &mask_, &debug_colour_, &debug_distance_, &ldr_})
     if (img->image)
       init.push_back({img->image, VK_PIPELINE_STAGE_2_NONE, VK_ACCESS_2_NONE, kCompute, kRead | kWrite,
                       VK_IMAGE_LAYOUT_UNDEFINED, kGeneral});
@@ -180,11 +181,11 @@ void Renderer::destroy_size_dependent() {
   destroy(ctx_, tonemap_);
   destroy(ctx_, accumulate_);
   destroy(ctx_, raytrace_);
-  for (vk::Buffer* b : {&readback_raw_, &readback_distance_, &readback_colour_, &readback_ldr_, &readback_mask_,
+  for (vk::Buffer* b : {&readback_raw_, &readback_distance_, &readback_colour_, &readback_ldr_, &readback_mask_, &readback_count_,
                         &readback_debug_colour_, &readback_debug_distance_})
     vk::destroy(ctx_, *b);
-  for (vk::Image* img : {&ldr_, &debug_distance_, &debug_colour_, &mask_, &history_.distance[1],
-                         &history_.distance[0], &history_.colour[1], &history_.colour[0], &distance_, &colour_})
+  for (vk::Image* img : {&ldr_, &debug_distance_, &debug_colour_, &mask_, &history_.count[1],
+                         &history_.count[0], &history_.colour[1], &history_.colour[0], &distance_, &colour_})
     vk::destroy(ctx_, *img);
   VK_CHECK(vkResetDescriptorPool(ctx_.device, descriptor_pool_, 0));
 }
@@ -253,8 +254,8 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
     // the mask and the debug images, which earlier frames read.
     vk::ImageBarrier before_accumulate[] = {
         before_read(colour_),           before_read(distance_),
-        before_read(history_.colour[p]), before_read(history_.distance[p]),
-        before_write(hist_out),         before_write(history_.distance[1 - p]),
+        before_read(history_.colour[p]), before_read(history_.count[p]),
+        before_write(hist_out),         before_write(history_.count[1 - p]),
         before_write(mask_),            before_write(debug_colour_),
         before_write(debug_distance_),
     };
@@ -286,6 +287,7 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
     if (acc) {
       copies.push_back({&hist_out, &readback_colour_});
       copies.push_back({&mask_, &readback_mask_});
+      copies.push_back({&history_.count[1 - p], &readback_count_});
       if (dump && settings_.debug_outputs) {
         copies.push_back({&debug_colour_, &readback_debug_colour_});
         copies.push_back({&debug_distance_, &readback_debug_distance_});
@@ -421,7 +423,10 @@ FrameImages Renderer::read_back() const {
   copy_out(readback_distance_, out.distance, n);
   if (accumulating()) {
     copy_out(readback_colour_, out.colour, 4 * n);
+    // The history keeps its distance in alpha; the output is an opaque image.
+    for (size_t i = 0; i < n; ++i) out.colour[4 * i + 3] = 1.0f;
     copy_out(readback_mask_, out.mask, n);
+    copy_out(readback_count_, out.count, n);
     if (readback_debug_colour_.mapped) {  // the renderer keeps debug outputs
       copy_out(readback_debug_colour_, out.history, 4 * n);
       copy_out(readback_debug_distance_, out.history_distance, n);

@@ -40,7 +40,8 @@ struct FrameImages {
   uint32_t width = 0, height = 0;
   std::vector<float> raw;         // rgba32f: this frame's raytraced colour
   std::vector<float> distance;    // first-hit distance, +inf for the sky
-  std::vector<float> colour;      // rgba32f: the output (accumulated, or raw without accumulation)
+  std::vector<float> colour;      // rgba32f: the output (accumulated, or raw without accumulation), alpha 1
+  std::vector<float> count;       // frames accumulated per pixel (empty without accumulation)
   std::vector<uint8_t> ldr;       // rgba8 sRGB (empty when tonemap is off)
   std::vector<uint32_t> mask;     // kMask* bits (empty without accumulation)
   std::vector<float> history;     // rgba32f reprojected history (debug outputs only)
@@ -146,7 +147,7 @@ class Renderer {
   vk::Image mask_;      // r32ui, accumulate output
   vk::Image debug_colour_, debug_distance_;  // reprojected history (1x1 unless debug outputs)
   vk::Image ldr_;       // rgba8, tonemap output
-  vk::Buffer readback_raw_, readback_distance_, readback_colour_, readback_ldr_, readback_mask_;
+  vk::Buffer readback_raw_, readback_distance_, readback_colour_, readback_ldr_, readback_mask_, readback_count_;
   vk::Buffer readback_debug_colour_, readback_debug_distance_;
 
   RaytraceStage raytrace_;
