@@ -87,6 +87,7 @@ add_executable(afterglow
   tools/cmd_devices.cpp
   tools/cmd_render.cpp
   tools/cmd_dump.cpp
+  tools/cmd_bench.cpp
   tools/frame_dump.cpp
   tools/render_flags.cpp
   tools/sequence.cpp

@@ -3,9 +3,12 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <memory>
+#include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "io/atomic_file.h"
 #include "render/renderer.h"
 #include "render_flags.h"
 #include "sequence.h"
@@ -19,6 +22,8 @@ struct RenderCommand {
   std::vector<std::string> outputs;
   bool stats = false;
   bool resume = false;
+  bool layers = false;
+  std::string frame_log;
 };
 
 void print_stats(const vk::Context& ctx, const Job& job, const std::vector<FrameStats>& all) {
@@ -41,6 +46,26 @@ void print_stats(const vk::Context& ctx, const Job& job, const std::vector<Frame
     if (st == kStageRaytrace) std::printf("  %.2f Msamples/s", double(s.width) * s.height * s.spp / (med * 1e3));
     std::printf("\n");
   }
+}
+
+// Every frame's GPU ms per stage, for the report.
+void write_frame_log(const std::string& path, const vk::Context& ctx, const Job& job, const std::vector<FrameStats>& all) {
+  nlohmann::json frames = nlohmann::json::array();
+  for (const auto& st : all)
+    frames.push_back({{"frame", st.frame},
+                      {"raytrace_ms", st.stage_ms[kStageRaytrace]},
+                      {"accumulate_ms", st.stage_ms[kStageAccumulate]},
+                      {"tonemap_ms", st.stage_ms[kStageTonemap]}});
+  nlohmann::json root = {{"device", ctx.properties.deviceName},
+                         {"size", {job.settings.width, job.settings.height}},
+                         {"spp", job.settings.spp},
+                         {"accumulate", accumulate_name(job.settings.accumulate)},
+                         {"frames", frames}};
+  io::write_atomically(path, [&](const std::string& temp) {
+    std::ofstream f(temp);
+    f << root.dump(1) << "\n";
+    if (!f) throw InputError(path + ": cannot write");
+  });
 }
 
 // With --resume, the first frame whose outputs are not all on disk.
@@ -81,7 +106,7 @@ int run_render(RenderCommand& c) {
     if (write) {
       // The read-back buffers are single: wait for this frame before the next.
       renderer.finish();
-      write_outputs(c.outputs, f, renderer.read_back());
+      write_outputs(c.outputs, f, renderer.read_back(), c.layers);
     }
     for (const auto& st : renderer.take_finished()) all.push_back(st);
     ++done;
@@ -92,6 +117,7 @@ int run_render(RenderCommand& c) {
   for (const auto& st : renderer.take_finished()) all.push_back(st);
   progress.finish(done);
   if (c.stats) print_stats(ctx, job, all);
+  if (!c.frame_log.empty()) write_frame_log(c.frame_log, ctx, job, all);
   int status = validation_status(ctx);
   if (stopped) {
     std::fprintf(stderr, "afterglow: interrupted after frame %u\n", done - 1);
@@ -111,6 +137,9 @@ void add_render_command(CLI::App& app, std::function<int()>& action) {
                   "number such as frame_%04d.png writes every frame, else only the last "
                   "(default: out/SCENE.exr and out/SCENE.png)");
   cmd->add_flag("--stats", c->stats, "print each stage's GPU time and the raytrace stage's Msamples/s");
+  cmd->add_flag("--layers", c->layers,
+                "EXR outputs also carry mask (1 where history was accepted) and count (frames accumulated)");
+  cmd->add_option("--frame-log", c->frame_log, "write every frame's GPU ms per stage as JSON");
   cmd->add_flag("--resume", c->resume,
                 "skip frames whose outputs exist; the frames before the first missing one are rendered again, "
                 "unwritten, to rebuild the history");

@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   ag::cli::add_devices_command(app, action);
   ag::cli::add_render_command(app, action);
   ag::cli::add_dump_command(app, action);
+  ag::cli::add_bench_command(app, action);
 #ifdef AFTERGLOW_WITH_WINDOW
   ag::cli::add_view_command(app, action);
 #else

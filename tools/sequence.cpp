@@ -8,6 +8,7 @@
 
 #include "io/atomic_file.h"
 #include "io/image_io.h"
+#include "shared.h"
 #include "util/error.h"
 
 namespace ag::cli {
@@ -49,10 +50,22 @@ bool check_outputs(const std::vector<std::string>& outputs) {
   return png;
 }
 
-void write_outputs(const std::vector<std::string>& outputs, uint32_t frame, const FrameImages& img) {
+void write_outputs(const std::vector<std::string>& outputs, uint32_t frame, const FrameImages& img, bool layers) {
+  std::vector<float> accepted;
+  if (layers && !img.mask.empty()) {
+    accepted.resize(img.mask.size());
+    for (size_t i = 0; i < img.mask.size(); ++i) accepted[i] = (img.mask[i] & gpu::kMaskAccepted) ? 1.0f : 0.0f;
+  }
   for (const auto& out : outputs) {
     std::string name = frame_name(out, frame);
-    if (io::extension(name) == ".exr")
+    if (io::extension(name) == ".exr" && layers) {
+      std::vector<io::ExrLayer> l = {{"", {"R", "G", "B"}, img.colour.data(), 4}, {"", {"Z"}, img.distance.data(), 1}};
+      if (!accepted.empty()) {
+        l.push_back({"", {"mask"}, accepted.data(), 1});
+        l.push_back({"", {"count"}, img.count.data(), 1});
+      }
+      io::write_exr_layers(name, img.width, img.height, l);
+    } else if (io::extension(name) == ".exr")
       io::write_exr(name, img.width, img.height, img.colour, img.distance);
     else
       io::write_png(name, img.width, img.height, img.ldr);

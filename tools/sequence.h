@@ -19,7 +19,10 @@ std::string frame_name(const std::string& pattern, uint32_t frame);
 
 // Checks names and folders before rendering; returns whether a PNG is wanted.
 bool check_outputs(const std::vector<std::string>& outputs);
-void write_outputs(const std::vector<std::string>& outputs, uint32_t frame, const FrameImages& images);
+// layers: EXR files also carry "mask" (1 where history was accepted) and
+// "count" (frames accumulated), when accumulating.
+void write_outputs(const std::vector<std::string>& outputs, uint32_t frame, const FrameImages& images,
+                   bool layers = false);
 
 class Progress {
  public:

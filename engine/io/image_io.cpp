@@ -45,7 +45,7 @@ void write_exr_layers(const std::string& path, uint32_t width, uint32_t height, 
       Imf::FrameBuffer fb;
       for (const auto& layer : layers)
         for (size_t c = 0; c < layer.channels.size(); ++c) {
-          std::string name = layer.name + "." + layer.channels[c];
+          std::string name = layer.name.empty() ? layer.channels[c] : layer.name + "." + layer.channels[c];
           header.channels().insert(name, Imf::Channel(Imf::FLOAT));
           char* base = const_cast<char*>(reinterpret_cast<const char*>(layer.data + c));
           fb.insert(name, Imf::Slice(Imf::FLOAT, base, layer.stride * sizeof(float),

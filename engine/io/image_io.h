@@ -13,7 +13,7 @@ void write_exr(const std::string& path, uint32_t width, uint32_t height, const s
                const std::vector<float>& z);
 // A multi-layer EXR (one part, channels named LAYER.C), the frame dump's format.
 struct ExrLayer {
-  std::string name;                 // e.g. "raw"; channels become raw.R, raw.G, ...
+  std::string name;                 // e.g. "raw"; channels become raw.R, raw.G, ... ("" : R, G, ...)
   std::vector<std::string> channels;  // e.g. {"R", "G", "B"} or {"Z"}
   const float* data;                // interleaved, stride floats per pixel
   uint32_t stride;                  // floats per pixel in data

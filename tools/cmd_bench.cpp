@@ -1,0 +1,180 @@
+// afterglow bench SCENE: the timing harness. For each configuration (spp x
+// accumulate x alpha), GPU ms per stage from timestamp queries and the whole
+// frame's wall time, as median, min and max over the repeats; a table on
+// stdout and the same data as JSON.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "commands.h"
+#include "io/atomic_file.h"
+#include "render/renderer.h"
+#include "render_flags.h"
+#include "scene/features.h"
+#include "shared.h"
+#include "util/error.h"
+
+namespace ag::cli {
+namespace {
+
+struct BenchCommand {
+  RenderFlags flags;
+  std::string spp_list = "1", accumulate_list = "none", alpha_list = "0.1";
+  uint32_t warmup = 3, repeat = 10;
+  std::string json_out;
+};
+
+std::vector<std::string> split(const std::string& flag, const std::string& list) {
+  std::vector<std::string> out;
+  std::stringstream ss(list);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    if (!item.empty()) out.push_back(item);
+  if (out.empty()) throw InputError(flag + ": empty list");
+  return out;
+}
+
+struct Summary {
+  double median = 0, min = 0, max = 0;
+};
+
+Summary summarise(std::vector<double> v) {
+  if (v.empty()) return {-1, -1, -1};
+  std::sort(v.begin(), v.end());
+  size_t n = v.size();
+  double med = n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+  return {med, v.front(), v.back()};
+}
+
+nlohmann::json to_json(const Summary& s) { return {{"median", s.median}, {"min", s.min}, {"max", s.max}}; }
+
+int run_bench(BenchCommand& c) {
+  if (c.repeat < 1) throw InputError("--repeat: must be at least 1");
+  // Validate everything before the first measurement.
+  std::vector<uint32_t> spps;
+  for (const auto& s : split("--spp", c.spp_list)) {
+    char* end = nullptr;
+    unsigned long v = std::strtoul(s.c_str(), &end, 10);
+    if (*end || v < 1 || v > (1u << 20)) throw InputError("--spp: \"" + s + "\" is not a whole number >= 1");
+    spps.push_back(uint32_t(v));
+  }
+  std::vector<uint32_t> modes;
+  for (const auto& m : split("--accumulate", c.accumulate_list)) modes.push_back(parse_accumulate("--accumulate", m));
+  std::vector<std::string> alphas = split("--alpha", c.alpha_list);
+  for (const auto& a : alphas) parse_alpha("--alpha", a);
+  if (!c.json_out.empty()) io::prepare_output(c.json_out);
+
+  RenderFlags base = c.flags;
+  base.accumulate = "none";
+  Job job = make_job(base);
+  const uint32_t frames = c.flags.frames.value_or(job.path.kind == CameraPath::Kind::kFile ? job.frames : 30);
+  job.settings.tonemap = true;  // a displayed frame has all three stages
+
+  vk::Context ctx(c.flags.device.options());
+  nlohmann::json out = {
+      {"device", ctx.properties.deviceName},
+      {"driver", ctx.driver_info},
+      {"scene", c.flags.scene},
+      {"size", {job.settings.width, job.settings.height}},
+      {"max_depth", job.settings.max_depth},
+      {"camera_path", job.path.spec},
+      {"frames", frames},
+      {"warmup", c.warmup},
+      {"repeat", c.repeat},
+      {"features", describe_features(scene_features(job.scene))},
+      {"generic", job.settings.generic},
+      {"configs", nlohmann::json::array()},
+  };
+  std::printf("device: %s (%s)\nscene: %s  size %ux%u  max depth %u  path %s  frames %u x %u repeats (+%u warm-up)\n",
+              ctx.properties.deviceName, ctx.driver_info.c_str(), c.flags.scene.c_str(), job.settings.width,
+              job.settings.height, job.settings.max_depth, job.path.spec.c_str(), frames, c.repeat, c.warmup);
+  std::printf("%5s %-10s %6s | %-26s | %-26s | %-26s | %-26s | %9s\n", "spp", "accumulate", "alpha",
+              "raytrace ms (med min max)", "accumulate ms", "tonemap ms", "frame wall ms", "Msamples/s");
+
+  for (uint32_t spp : spps)
+    for (uint32_t mode : modes)
+      for (const auto& alpha_text : alphas) {
+        if (mode == gpu::kAccumNone && alpha_text != alphas.front()) continue;  // alpha means nothing there
+        RenderSettings s = job.settings;
+        s.spp = spp;
+        s.accumulate = mode;
+        s.alpha = parse_alpha("--alpha", alpha_text);
+        Renderer renderer(ctx, job.scene, s);
+        std::array<std::vector<double>, kStageCount> stage;
+        std::vector<double> wall;
+        uint32_t f = 0;
+        for (uint32_t i = 0; i < c.warmup; ++i, ++f) renderer.submit_frame(job.pose(i % frames), f, false);
+        renderer.finish();
+        renderer.take_finished();
+        for (uint32_t r = 0; r < c.repeat; ++r) {
+          renderer.reset_history();  // each repeat is the same sequence
+          for (uint32_t i = 0; i < frames; ++i, ++f) {
+            // Wall time of a whole frame, submit to finish: the pipelined
+            // throughput is what the window sees; this is the latency.
+            auto t0 = std::chrono::steady_clock::now();
+            renderer.submit_frame(job.pose(i), f, false);
+            renderer.finish();
+            wall.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+          }
+          for (const auto& st : renderer.take_finished())
+            for (uint32_t k = 0; k < kStageCount; ++k)
+              if (st.stage_ms[k] >= 0) stage[k].push_back(st.stage_ms[k]);
+        }
+        Summary rt = summarise(stage[kStageRaytrace]), ac = summarise(stage[kStageAccumulate]),
+                tm = summarise(stage[kStageTonemap]), wl = summarise(wall);
+        double msps = rt.median > 0 ? double(s.width) * s.height * spp / (rt.median * 1e3) : 0.0;
+        auto cell = [](const Summary& x) {
+          char b[64];
+          if (x.median < 0)
+            std::snprintf(b, sizeof(b), "%s", "-");
+          else
+            std::snprintf(b, sizeof(b), "%8.3f %8.3f %8.3f", x.median, x.min, x.max);
+          return std::string(b);
+        };
+        std::printf("%5u %-10s %6s | %-26s | %-26s | %-26s | %-26s | %9.2f\n", spp, accumulate_name(mode),
+                    mode == gpu::kAccumNone ? "-" : alpha_text.c_str(), cell(rt).c_str(), cell(ac).c_str(),
+                    cell(tm).c_str(), cell(wl).c_str(), msps);
+        std::fflush(stdout);
+        out["configs"].push_back({{"spp", spp},
+                                  {"accumulate", accumulate_name(mode)},
+                                  {"alpha", mode == gpu::kAccumNone ? std::string("-") : alpha_text},
+                                  {"raytrace_ms", to_json(rt)},
+                                  {"accumulate_ms", to_json(ac)},
+                                  {"tonemap_ms", to_json(tm)},
+                                  {"frame_wall_ms", to_json(wl)},
+                                  {"raytrace_msamples_per_s", msps}});
+      }
+  if (!c.json_out.empty())
+    io::write_atomically(c.json_out, [&](const std::string& temp) {
+      std::ofstream f(temp);
+      f << out.dump(2) << "\n";
+      if (!f) throw InputError(c.json_out + ": cannot write");
+    });
+  return validation_status(ctx);
+}
+
+}  // namespace
+
+void add_bench_command(CLI::App& app, std::function<int()>& action) {
+  auto c = std::make_shared<BenchCommand>();
+  CLI::App* cmd = app.add_subcommand("bench", "time the stages for a list of configurations (table + JSON)");
+  add_render_flags(cmd, c->flags);
+  cmd->remove_option(cmd->get_option("--spp"));
+  cmd->remove_option(cmd->get_option("--accumulate"));
+  cmd->remove_option(cmd->get_option("--alpha"));
+  cmd->add_option("--spp", c->spp_list, "comma-separated samples per pixel, e.g. 1,4,16 (default 1)");
+  cmd->add_option("--accumulate", c->accumulate_list, "comma-separated modes: none,plain,reproject (default none)");
+  cmd->add_option("--alpha", c->alpha_list, "comma-separated alphas, numbers or auto (default 0.1)");
+  cmd->add_option("--warmup", c->warmup, "frames rendered before timing (default 3)");
+  cmd->add_option("--repeat", c->repeat, "times the camera path is rendered and timed (default 10)");
+  cmd->add_option("--json", c->json_out, "write the results as JSON");
+  cmd->callback([c, &action] {
+    action = [c] { return run_guarded([&] { return run_bench(*c); }); };
+  });
+}
+
+}  // namespace ag::cli
