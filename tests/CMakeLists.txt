@@ -28,3 +28,10 @@ find_program(XVFB_RUN xvfb-run)
 if(AFTERGLOW_WITH_WINDOW AND XVFB_RUN)
   afterglow_test(test_view)
 endif()
+
+# The report in --quick mode, checked for real properties of its output.
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+add_test(NAME report.quick
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/check_report.py $<TARGET_FILE:afterglow>
+          ${CMAKE_BINARY_DIR}/report-quick)
+set_tests_properties(report.quick PROPERTIES TIMEOUT 600)

@@ -23,3 +23,6 @@ if ((${#missing[@]})); then
   "${sudo_cmd[@]}" apt-get update -qq
   DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
+
+# The report's Python packages (tools/report.py), from PyPI.
+python3 -m pip install --quiet --disable-pip-version-check -r "$(dirname "$0")/requirements.txt"

@@ -1,0 +1,59 @@
+#!/usr/bin/env python3
+"""Runs the report in --quick mode and checks real properties of its output."""
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+
+binary, out = sys.argv[1], sys.argv[2]
+root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+subprocess.run([sys.executable, os.path.join(root, "tools", "report.py"), "--quick", "--bin", binary, "--out", out,
+                "--cache", os.path.join(out, "cache")], check=True)
+
+rows = list(csv.DictReader(open(os.path.join(out, "results.csv"))))
+failures = []
+
+
+def check(cond, what):
+    if not cond:
+        failures.append(what)
+
+
+def series(path, spp, mode):
+    return [r for r in rows if r["path"] == path and int(r["spp"]) == spp and r["accumulate"] == mode]
+
+
+def mean(rs, key):
+    v = [float(r[key]) for r in rs]
+    return sum(v) / len(v)
+
+
+check(len(rows) == 2 * 2 * 2 * 8, "one row per scene path, spp, mode and frame: %d" % len(rows))
+for r in rows:
+    check(math.isfinite(float(r["relmse"])) and float(r["relmse"]) >= 0, "finite relMSE: %s" % r)
+    check(float(r["gpu_ms"]) > 0, "GPU time recorded: %s" % r)
+# Error falls with spp without accumulation (4x the samples: markedly lower).
+for path in ("static", "orbit:2"):
+    check(mean(series(path, 4, "none"), "rmse") < 0.75 * mean(series(path, 1, "none"), "rmse"),
+          "RMSE falls with spp on %s" % path)
+# Accumulation converges on a still camera: the last frame beats the first and 1 spp without it.
+st = series("static", 1, "reproject")
+check(float(st[-1]["rmse"]) < 0.6 * float(st[0]["rmse"]), "static accumulation converges")
+check(float(st[-1]["rmse"]) < mean(series("static", 1, "none"), "rmse"), "accumulated beats raw 1 spp")
+check(all(float(r["rejected_fraction"]) == 0 for r in st[1:]), "a still camera rejects nothing after frame 0")
+check(float(st[0]["rejected_fraction"]) == 1, "frame 0 has no history")
+orb = series("orbit:2", 1, "reproject")
+check(all(0 < float(r["rejected_fraction"]) < 0.5 for r in orb[1:]), "an orbit rejects some pixels, not most")
+check(float(orb[-1]["rmse"]) < mean(series("orbit:2", 1, "none"), "rmse"), "reprojection beats raw under orbit")
+for name in ("error-vs-time-paper.png", "error-over-frames-paper.png", "recovery.png", "summary.json"):
+    check(os.path.getsize(os.path.join(out, name)) > 1000, "%s written" % name)
+summary = json.load(open(os.path.join(out, "summary.json")))
+check(summary["references_rendered"] + summary["references_cached"] >= 9, "references counted")
+check(len(summary["recovery"]) == 2, "recovery curves for both paths")
+
+if failures:
+    print("report check failed:\n  " + "\n  ".join(failures))
+    sys.exit(1)
+print("report check: %d rows, all properties hold" % len(rows))

@@ -1,0 +1,551 @@
+#!/usr/bin/env python3
+"""The error-against-run-time report.
+
+Renders, with build/afterglow, every configuration (spp x accumulate x alpha)
+of each scene along each camera path, compares every frame with a converged
+reference of the same pose (rendered by the engine itself, cached on disk), and
+writes a CSV, PNG plots and docs/results.md with tables and the answers.
+
+    python3 tools/report.py                 # the full report (docs/results.md)
+    python3 tools/report.py --quick --out D # a tiny one, for the test suite
+
+Errors: relMSE = mean((x - ref)^2 / (ref^2 + 0.01)) over pixels and RGB; RMSE;
+PSNR of the tonemapped 8-bit image; FLIP (LDR) when flip-evaluator is
+installed. Per mask too: pixels whose first hit is diffuse, whose first hit is
+specular or refractive, and whose history was rejected this frame.
+"""
+import argparse
+import csv
+import hashlib
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+try:
+    import OpenEXR
+except ImportError:  # pragma: no cover
+    sys.exit("report.py needs the OpenEXR Python package: python3 -m pip install -r tools/requirements.txt")
+
+try:
+    import flip_evaluator as flip
+except ImportError:  # optional
+    flip = None
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+# ----------------------------------------------------------------------------
+# Camera and scene, as the engine defines them (engine/camera/*.cpp).
+
+
+def normalize(v):
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def rotate_y(v, deg):
+    a = math.radians(deg)
+    c, s = math.cos(a), math.sin(a)
+    return np.array([c * v[0] + s * v[2], v[1], -s * v[0] + c * v[2]])
+
+
+def path_pose(base, spec, frame):
+    """camera_path.cpp's CameraPath::pose in double."""
+    p = {k: np.array(v, dtype=np.float64) if k != "vfov" else v for k, v in base.items()}
+    if spec == "static":
+        return p
+    kind, amount = spec.split(":")
+    k = frame * float(amount)
+    if kind == "orbit":
+        p["position"] = p["look_at"] + rotate_y(p["position"] - p["look_at"], k)
+        p["up"] = rotate_y(p["up"], k)
+    elif kind == "pan":
+        p["look_at"] = p["position"] + rotate_y(p["look_at"] - p["position"], k)
+        p["up"] = rotate_y(p["up"], k)
+    elif kind == "dolly":
+        f = normalize(p["look_at"] - p["position"])
+        p["position"] = p["position"] + k * f
+        p["look_at"] = p["look_at"] + k * f
+    else:
+        raise ValueError(spec)
+    return p
+
+
+def first_hit_classes(scene, pose, w, h):
+    """Per pixel centre: 0 sky, 1 diffuse, 2 specular or refractive, 3 light."""
+    f = normalize(pose["look_at"] - pose["position"])
+    r = normalize(np.cross(f, pose["up"]))
+    u = np.cross(r, f)
+    hh = math.tan(math.radians(pose["vfov"]) / 2)
+    hw = hh * w / h
+    px = (np.arange(w) + 0.5) / w
+    py = (np.arange(h) + 0.5) / h
+    d = (f - hw * r + hh * u)[None, None, :] + px[None, :, None] * (2 * hw * r) + py[:, None, None] * (-2 * hh * u)
+    d = normalize(d)
+    o = pose["position"]
+    best = np.full((h, w), np.inf)
+    cls = np.zeros((h, w), dtype=np.int32)
+    mats = scene["materials"]
+
+    def klass(name):
+        m = mats[name]
+        return 1 if ("metal" not in m and "dielectric" not in m) else 2
+
+    for obj in scene["objects"]:
+        if obj["type"] == "sphere":
+            c = np.array(obj["center"])
+            fo = o - c
+            b = d @ fo
+            disc = b * b - (fo @ fo - obj["radius"] ** 2)
+            sq = np.sqrt(np.maximum(disc, 0))
+            t = np.where(-b - sq > 1e-6, -b - sq, -b + sq)
+            t = np.where((disc >= 0) & (t > 1e-6), t, np.inf)
+        else:
+            n = normalize(np.array(obj["normal"], dtype=np.float64))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = (obj.get("offset", 0.0) - n @ o) / (d @ n)
+            t = np.where(t > 1e-6, t, np.inf)
+        closer = t < best
+        best = np.where(closer, t, best)
+        cls = np.where(closer, klass(obj["material"]), cls)
+    for light in scene.get("lights", []):
+        c = np.array(light["center"])
+        fo = o - c
+        b = d @ fo
+        disc = b * b - (fo @ fo - light["radius"] ** 2)
+        t = np.where(disc >= 0, -b - np.sqrt(np.maximum(disc, 0)), np.inf)
+        t = np.where(t > 1e-6, t, np.inf)
+        closer = t < best
+        best = np.where(closer, t, best)
+        cls = np.where(closer, 3, cls)
+    return cls
+
+
+# ----------------------------------------------------------------------------
+# Images and metrics.
+
+
+def read_exr(path):
+    with OpenEXR.File(path) as f:
+        ch = f.channels()
+        rgb = np.asarray(ch["RGB"].pixels, dtype=np.float64) if "RGB" in ch else np.stack(
+            [ch[c].pixels for c in "RGB"], -1).astype(np.float64)
+        mask = np.asarray(ch["mask"].pixels) if "mask" in ch else None
+        count = np.asarray(ch["count"].pixels) if "count" in ch else None
+    return rgb, mask, count
+
+
+def tonemap(rgb):
+    c = np.clip(rgb, 0, 1)
+    s = np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055)
+    return np.round(s * 255) / 255
+
+
+def metrics(x, ref, region):
+    """relMSE, RMSE over the pixels of region (bool HxW)."""
+    if region is not None and not region.any():
+        return float("nan"), float("nan")
+    d2 = (x - ref) ** 2
+    rel = d2 / (ref * ref + 0.01)
+    if region is not None:
+        rel, d2 = rel[region], d2[region]
+    return float(rel.mean()), float(math.sqrt(d2.mean()))
+
+
+def psnr(x, ref):
+    mse = float(((tonemap(x) - tonemap(ref)) ** 2).mean())
+    return 99.0 if mse == 0 else 10 * math.log10(1.0 / mse)
+
+
+def flip_error(x, ref):
+    if flip is None:
+        return float("nan")
+    err, mean, _ = flip.evaluate(tonemap(ref).astype(np.float32), tonemap(x).astype(np.float32), "LDR")
+    return float(mean)
+
+
+# ----------------------------------------------------------------------------
+# Driving the engine.
+
+
+class Engine:
+    def __init__(self, binary, cache, work):
+        self.binary, self.cache, self.work = binary, cache, work
+        os.makedirs(cache, exist_ok=True)
+        self.reference_seconds = 0.0
+        self.references_rendered = 0
+        self.references_cached = 0
+
+    def run(self, args):
+        r = subprocess.run([self.binary] + args, capture_output=True, text=True)
+        if r.returncode != 0:
+            raise RuntimeError("afterglow %s failed (%d): %s" % (" ".join(args), r.returncode, r.stderr))
+        return r
+
+    def pose_file(self, pose, name):
+        path = os.path.join(self.work, name)
+        frame = {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in pose.items()}
+        with open(path, "w") as f:
+            json.dump({"format": "afterglow-camera-path", "version": 1, "frames": [frame]}, f)
+        return path
+
+    def reference(self, scene_path, pose, size, spp, max_depth, seed):
+        """A converged image of one pose, cached under a key of everything that shapes it."""
+        with open(scene_path, "rb") as f:
+            scene_bytes = f.read()
+        key_src = json.dumps({"scene": hashlib.sha256(scene_bytes).hexdigest(),
+                              "pose": {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in pose.items()},
+                              "size": size, "spp": spp, "max_depth": max_depth, "seed": seed}, sort_keys=True)
+        key = hashlib.sha256(key_src.encode()).hexdigest()[:24]
+        path = os.path.join(self.cache, key + ".exr")
+        if os.path.exists(path):
+            self.references_cached += 1
+            return read_exr(path)[0]
+        t0 = time.time()
+        cam = self.pose_file(pose, "ref-pose.json")
+        self.run(["render", scene_path, "--camera-path", cam, "--size", size, "--spp", str(spp),
+                  "--max-depth", str(max_depth), "--seed", str(seed), "--accumulate", "none", "--out", path])
+        self.reference_seconds += time.time() - t0
+        self.references_rendered += 1
+        return read_exr(path)[0]
+
+    def sequence(self, scene_path, path, frames, size, spp, mode, alpha, seed):
+        out = os.path.join(self.work, "seq")
+        os.makedirs(out, exist_ok=True)
+        for f in os.listdir(out):
+            os.remove(os.path.join(out, f))
+        log = os.path.join(self.work, "frames.json")
+        args = ["render", scene_path, "--camera-path", path, "--frames", str(frames), "--size", size,
+                "--spp", str(spp), "--accumulate", mode, "--seed", str(seed), "--layers",
+                "--frame-log", log, "--out", os.path.join(out, "f_%04d.exr")]
+        if mode != "none":
+            args += ["--alpha", alpha]
+        t0 = time.time()
+        self.run(args)
+        wall = time.time() - t0
+        with open(log) as f:
+            stats = json.load(f)
+        ms = [max(0, s["raytrace_ms"]) + max(0, s["accumulate_ms"]) for s in stats["frames"]]
+        images = [read_exr(os.path.join(out, "f_%04d.exr" % i)) for i in range(frames)]
+        return images, ms, stats["device"], wall
+
+
+# ----------------------------------------------------------------------------
+
+
+def run_report(a):
+    w, h = map(int, a.size.split("x"))
+    work = tempfile.mkdtemp(prefix="afterglow-report-")
+    engine = Engine(a.bin, a.cache, work)
+    os.makedirs(a.out, exist_ok=True)
+    rows = []
+    recovery = {}  # (scene, path) -> {age: [relmse values]}
+    device = ""
+    t_start = time.time()
+    for scene_name in a.scenes:
+        scene_path = os.path.join(ROOT, "scenes", scene_name + ".json")
+        with open(scene_path) as f:
+            scene = json.load(f)
+        base = {"position": scene["camera"]["position"], "look_at": scene["camera"]["look_at"],
+                "up": scene["camera"].get("up", [0, 1, 0]), "vfov": scene["camera"]["vfov"]}
+        max_depth = scene.get("render", {}).get("max_depth", 8)
+        for path in a.paths:
+            poses = [path_pose(base, path, i) for i in range(a.frames)]
+            distinct = 1 if path == "static" else a.frames
+            refs = [engine.reference(scene_path, poses[min(i, distinct - 1)], a.size, a.ref_spp, max_depth, 1000003)
+                    for i in range(distinct)]
+            classes = [first_hit_classes(scene, poses[min(i, distinct - 1)], w, h) for i in range(distinct)]
+            print("%s %s: references ready (%d rendered so far, %.0f s)" % (
+                scene_name, path, engine.references_rendered, engine.reference_seconds), flush=True)
+            for spp in a.spp:
+                for mode in a.modes:
+                    for alpha in (a.alphas if mode != "none" else ["-"]):
+                        images, ms, device, _ = engine.sequence(scene_path, path, a.frames, a.size, spp, mode,
+                                                                alpha, 1)
+                        for i, (rgb, mask, count) in enumerate(images):
+                            ref = refs[min(i, distinct - 1)]
+                            cls = classes[min(i, distinct - 1)]
+                            rejected = (mask < 0.5) if mask is not None else None
+                            rel_all, rmse_all = metrics(rgb, ref, None)
+                            rel_d, _ = metrics(rgb, ref, cls == 1)
+                            rel_s, _ = metrics(rgb, ref, cls == 2)
+                            rel_r, _ = metrics(rgb, ref, rejected) if rejected is not None else (float("nan"), 0)
+                            rows.append({
+                                "scene": scene_name, "path": path, "spp": spp, "accumulate": mode, "alpha": alpha,
+                                "frame": i, "gpu_ms": ms[i], "relmse": rel_all, "rmse": rmse_all,
+                                "psnr": psnr(rgb, ref), "flip": flip_error(rgb, ref) if a.flip else float("nan"),
+                                "relmse_diffuse": rel_d, "relmse_specular": rel_s, "relmse_rejected": rel_r,
+                                "rejected_fraction": float(rejected.mean()) if rejected is not None else float("nan"),
+                            })
+                            # Recovery of disoccluded pixels: error against the age of their history.
+                            if mode == "reproject" and alpha == a.alphas[-1] and spp == 1 and count is not None and i > 0:
+                                rel = ((rgb - ref) ** 2 / (ref * ref + 0.01)).mean(-1)
+                                rec = recovery.setdefault((scene_name, path), {})
+                                for age in range(1, 17):
+                                    sel = count == age
+                                    if sel.any():
+                                        rec.setdefault(age, []).append(float(rel[sel].mean()))
+                        print("  %s %s spp %d %s alpha %s: relMSE (last frame) %.4g, %.2f ms/frame" % (
+                            scene_name, path, spp, mode, alpha, rows[-1]["relmse"], np.median(ms)), flush=True)
+    total = time.time() - t_start
+    write_outputs(a, rows, recovery, device, total, engine)
+
+
+def mean_over(rows, key, frames_from):
+    vals = [r[key] for r in rows if r["frame"] >= frames_from and not math.isnan(r[key])]
+    return float(np.mean(vals)) if vals else float("nan")
+
+
+def write_outputs(a, rows, recovery, device, total, engine):
+    csv_path = os.path.join(a.out, "results.csv")
+    with open(csv_path + ".tmp", "w", newline="") as f:
+        wr = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
+        wr.writeheader()
+        wr.writerows(rows)
+    os.replace(csv_path + ".tmp", csv_path)
+
+    # One summary per configuration: errors over the second half of the path
+    # (accumulation has had time to converge), median GPU ms per frame.
+    tail = a.frames // 2
+    configs = {}
+    for r in rows:
+        configs.setdefault((r["scene"], r["path"], r["spp"], r["accumulate"], r["alpha"]), []).append(r)
+    summary = []
+    for (scene, path, spp, mode, alpha), rs in configs.items():
+        summary.append({
+            "scene": scene, "path": path, "spp": spp, "accumulate": mode, "alpha": alpha,
+            "ms": float(np.median([r["gpu_ms"] for r in rs])),
+            "relmse": mean_over(rs, "relmse", tail), "psnr": mean_over(rs, "psnr", tail),
+            "flip": mean_over(rs, "flip", tail),
+            "diffuse": mean_over(rs, "relmse_diffuse", tail), "specular": mean_over(rs, "relmse_specular", tail),
+            "rejected": mean_over(rs, "relmse_rejected", tail),
+            "rejected_fraction": mean_over(rs, "rejected_fraction", tail),
+        })
+    with open(os.path.join(a.out, "summary.json"), "w") as f:
+        json.dump({"device": device, "size": a.size, "frames": a.frames, "ref_spp": a.ref_spp,
+                   "seconds": total, "reference_seconds": engine.reference_seconds,
+                   "references_rendered": engine.references_rendered, "references_cached": engine.references_cached,
+                   "summary": summary, "recovery": {"%s %s" % k: {str(age): float(np.mean(v)) for age, v in rec.items()}
+                                                    for k, rec in recovery.items()}}, f, indent=1)
+    figures = make_plots(a, rows, summary, recovery)
+    if a.docs:
+        write_markdown(a, summary, recovery, device, total, engine, figures)
+    print("report: %d rows, %.0f s (references: %d rendered in %.0f s, %d cached) -> %s" % (
+        len(rows), total, engine.references_rendered, engine.reference_seconds, engine.references_cached, a.out))
+
+
+def make_plots(a, rows, summary, recovery):
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("matplotlib not installed: no plots")
+        return {}
+    figs = {}
+    colours = {"none": "tab:red", "plain": "tab:blue", "reproject": "tab:green"}
+    markers = {"-": "o", "0.1": "s", "0.2": "^", "auto": "D"}
+    for scene in a.scenes:
+        fig, axes = plt.subplots(1, len(a.paths), figsize=(4.2 * len(a.paths), 3.8), squeeze=False)
+        for ax, path in zip(axes[0], a.paths):
+            for s in summary:
+                if s["scene"] != scene or s["path"] != path:
+                    continue
+                ax.loglog(s["ms"], s["relmse"], markers.get(s["alpha"], "o"), color=colours[s["accumulate"]],
+                          alpha=0.85)
+                ax.annotate(str(s["spp"]), (s["ms"], s["relmse"]), fontsize=6, xytext=(2, 2),
+                            textcoords="offset points")
+            ax.set_title("%s, %s" % (scene, path), fontsize=9)
+            ax.set_xlabel("GPU ms per frame")
+            ax.set_ylabel("relMSE (second half of the path)")
+            ax.grid(True, which="both", alpha=0.3)
+        handles = [plt.Line2D([], [], color=c, marker="o", ls="", label=m) for m, c in colours.items()]
+        handles += [plt.Line2D([], [], color="k", marker=mk, ls="", label="alpha " + al) for al, mk in markers.items()
+                    if al != "-"]
+        fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8)
+        fig.suptitle("Error against run time (%s, %s, numbers are spp)" % (a.size, a.device_note), fontsize=9)
+        fig.tight_layout(rect=(0, 0.08, 1, 0.95))
+        name = "error-vs-time-%s.png" % scene
+        fig.savefig(os.path.join(a.out, name), dpi=110)
+        plt.close(fig)
+        figs["time-" + scene] = name
+
+        fig, axes = plt.subplots(1, len(a.paths), figsize=(4.2 * len(a.paths), 3.6), squeeze=False)
+        for ax, path in zip(axes[0], a.paths):
+            for mode in a.modes:
+                for alpha in ([a.alphas[0], a.alphas[-1]] if mode != "none" else ["-"]):
+                    rs = [r for r in rows if r["scene"] == scene and r["path"] == path and r["spp"] == a.spp[0]
+                          and r["accumulate"] == mode and r["alpha"] == alpha]
+                    if rs:
+                        ax.semilogy([r["frame"] for r in rs], [r["relmse"] for r in rs],
+                                    color=colours[mode], ls="-" if alpha in ("-", a.alphas[0]) else "--",
+                                    label="%s %s" % (mode, "" if alpha == "-" else "alpha " + alpha))
+            ax.set_title("%s, %s, %d spp" % (scene, path, a.spp[0]), fontsize=9)
+            ax.set_xlabel("frame")
+            ax.set_ylabel("relMSE")
+            ax.grid(True, which="both", alpha=0.3)
+        axes[0][0].legend(fontsize=7)
+        fig.tight_layout()
+        name = "error-over-frames-%s.png" % scene
+        fig.savefig(os.path.join(a.out, name), dpi=110)
+        plt.close(fig)
+        figs["frames-" + scene] = name
+
+    if recovery:
+        fig, ax = plt.subplots(figsize=(5.5, 3.8))
+        for (scene, path), rec in recovery.items():
+            ages = sorted(rec)
+            ax.semilogy(ages, [np.mean(rec[k]) for k in ages], marker=".", label="%s %s" % (scene, path))
+        ax.set_xlabel("frames accumulated since the history was rejected")
+        ax.set_ylabel("relMSE of those pixels")
+        ax.set_title("Recovery of disoccluded pixels (reproject, 1 spp, alpha %s)" % a.alphas[-1], fontsize=9)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(os.path.join(a.out, "recovery.png"), dpi=110)
+        plt.close(fig)
+        figs["recovery"] = "recovery.png"
+    return figs
+
+
+def fmt(x, digits=3):
+    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else ("%.*g" % (digits, x))
+
+
+def write_markdown(a, summary, recovery, device, total, engine, figures):
+    def find(**kw):
+        for s in summary:
+            if all(s[k] == v for k, v in kw.items()):
+                return s
+        return None
+
+    rel_dir = os.path.relpath(a.out, os.path.dirname(os.path.abspath(a.docs)))
+    L = []
+    L.append("# Results: error against run time\n")
+    L.append("Generated by `%s` on **%s** at **%s**, %d frames per camera path, references %d spp (cached). "
+             "Errors are the mean over the second half of each path (frames %d..%d); time is the median GPU ms per "
+             "frame (raytrace + accumulate, timestamp queries). The report took %.0f s; the %d references it had to "
+             "render took %.0f s (%d came from the cache).\n" % (
+                 a.command, device, a.size, a.frames, a.ref_spp, a.frames // 2, a.frames - 1, total,
+                 engine.references_rendered, engine.reference_seconds, engine.references_cached))
+    L.append("relMSE = mean((x - ref)^2 / (ref^2 + 0.01)); PSNR is of the tonemapped 8-bit image; FLIP is "
+             "flip-evaluator's mean LDR-FLIP%s. Raw data: [`results.csv`](%s/results.csv), "
+             "[`summary.json`](%s/summary.json).\n" % ("" if flip is not None and a.flip else " (not installed: -)",
+                                                       rel_dir, rel_dir))
+    answers = []
+    for scene in a.scenes:
+        L.append("\n## %s\n" % scene)
+        for key, title in (("time-" + scene, "Error against GPU time per frame"),
+                           ("frames-" + scene, "Error over the frames of each path")):
+            if key in figures:
+                L.append("![%s](%s/%s)\n" % (title, rel_dir, figures[key]))
+        for path in a.paths:
+            L.append("\n### %s, camera path `%s`\n" % (scene, path))
+            L.append("| spp | accumulate | alpha | GPU ms/frame | relMSE | PSNR dB | FLIP | relMSE diffuse | "
+                     "relMSE specular/refractive | relMSE rejected | rejected % |")
+            L.append("|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+            for s in summary:
+                if s["scene"] == scene and s["path"] == path:
+                    L.append("| %d | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
+                        s["spp"], s["accumulate"], s["alpha"], fmt(s["ms"]), fmt(s["relmse"]), fmt(s["psnr"]),
+                        fmt(s["flip"]), fmt(s["diffuse"]), fmt(s["specular"]), fmt(s["rejected"]),
+                        fmt(100 * s["rejected_fraction"], 2) if not math.isnan(s["rejected_fraction"]) else "-"))
+        # Answers, computed from the table.
+        static_acc = find(scene=scene, path="static", spp=1, accumulate="reproject", alpha="auto") or \
+            find(scene=scene, path="static", spp=1, accumulate="reproject")
+        if static_acc:
+            nones = sorted([s for s in summary if s["scene"] == scene and s["path"] == "static"
+                            and s["accumulate"] == "none"], key=lambda s: s["spp"])
+            match = next((s for s in nones if s["relmse"] <= static_acc["relmse"]), None)
+            answers.append(
+                "- **%s, accumulation at 1 spp against N spp without it** (static camera, figure "
+                "`error-vs-time-%s.png`): 1 spp with reproject and alpha %s reaches relMSE %s at %s ms per frame; "
+                "%s" % (scene, scene, static_acc["alpha"], fmt(static_acc["relmse"]), fmt(static_acc["ms"]),
+                        ("no spp without accumulation up to %d matches it (%d spp: relMSE %s at %s ms)" % (
+                            nones[-1]["spp"], nones[-1]["spp"], fmt(nones[-1]["relmse"]), fmt(nones[-1]["ms"])))
+                        if match is None else
+                        ("%d spp without accumulation is needed to match it (relMSE %s) and costs %s ms per frame, "
+                         "%.1f times as much." % (match["spp"], fmt(match["relmse"]), fmt(match["ms"]),
+                                                  match["ms"] / static_acc["ms"]))))
+        for path in a.paths:
+            if path == "static":
+                continue
+            rp = find(scene=scene, path=path, spp=1, accumulate="reproject", alpha=a.alphas[0])
+            pl = find(scene=scene, path=path, spp=1, accumulate="plain", alpha=a.alphas[0])
+            no = find(scene=scene, path=path, spp=1, accumulate="none")
+            if rp and pl and no:
+                answers.append(
+                    "- **%s, reprojection against plain accumulation under `%s`** (1 spp, alpha %s, figure "
+                    "`error-over-frames-%s.png`): relMSE %s with reprojection, %s with plain accumulation (%.1fx), "
+                    "%s without accumulation. Diffuse first hits: %s against %s without accumulation "
+                    "(%.1fx lower); specular and refractive first hits: %s against %s (%.1fx lower), the paper's "
+                    "stated limitation." % (
+                        scene, path, a.alphas[0], scene, fmt(rp["relmse"]), fmt(pl["relmse"]),
+                        pl["relmse"] / rp["relmse"], fmt(no["relmse"]), fmt(rp["diffuse"]), fmt(no["diffuse"]),
+                        no["diffuse"] / rp["diffuse"], fmt(rp["specular"]), fmt(no["specular"]),
+                        no["specular"] / rp["specular"]))
+            if rp and no and not math.isnan(rp["rejected"]):
+                answers.append(
+                    "- **%s, disoccluded pixels under `%s`**: %s %% of the pixels are rejected per frame; their "
+                    "relMSE is %s, against %s over the whole image with reprojection and %s for 1 spp without "
+                    "accumulation (figure `recovery.png`)." % (
+                        scene, path, fmt(100 * rp["rejected_fraction"], 2), fmt(rp["rejected"]), fmt(rp["relmse"]),
+                        fmt(no["relmse"])))
+        for (sc, path), rec in recovery.items():
+            if sc != scene or not rec:
+                continue
+            ages = sorted(rec)
+            steady = np.mean(rec[ages[-1]])
+            first = np.mean(rec[ages[0]])
+            within = next((k for k in ages if np.mean(rec[k]) <= 2 * steady), ages[-1])
+            answers.append(
+                "- **%s, recovery after disocclusion under `%s`**: a pixel's relMSE is %s one frame after its "
+                "history was rejected and falls to within 2x of the %s it reaches after %d frames after %d frames "
+                "(figure `recovery.png`)." % (scene, path, fmt(first), fmt(steady), ages[-1], within))
+    if "recovery" in figures:
+        L.append("\n## Recovery of disoccluded pixels\n")
+        L.append("![Recovery](%s/%s)\n" % (rel_dir, figures["recovery"]))
+    L.append("\n## What the numbers say\n")
+    L.extend(answers)
+    L.append("")
+    with open(a.docs + ".tmp", "w") as f:
+        f.write("\n".join(L) + "\n")
+    os.replace(a.docs + ".tmp", a.docs)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--quick", action="store_true", help="a tiny report (64x36, few configurations) for the tests")
+    p.add_argument("--bin", default=os.path.join(ROOT, "build", "afterglow"))
+    p.add_argument("--size", default=None)
+    p.add_argument("--frames", type=int, default=None)
+    p.add_argument("--ref-spp", type=int, default=None)
+    p.add_argument("--out", default=None, help="folder for CSV, JSON and plots (default docs/results)")
+    p.add_argument("--docs", default=None, help="the Markdown page (default docs/results.md; none with --quick)")
+    p.add_argument("--cache", default=os.path.join(ROOT, "out", "reference-cache"))
+    p.add_argument("--no-flip", dest="flip", action="store_false")
+    a = p.parse_args()
+    a.command = "python3 tools/report.py" + (" --quick" if a.quick else "")
+    if a.quick:
+        a.size, a.frames, a.ref_spp = a.size or "64x36", a.frames or 8, a.ref_spp or 512
+        a.scenes, a.paths = ["paper"], ["static", "orbit:2"]
+        a.spp, a.modes, a.alphas = [1, 4], ["none", "reproject"], ["auto"]
+        a.out = a.out or os.path.join(ROOT, "out", "report-quick")
+    else:
+        a.size, a.frames, a.ref_spp = a.size or "320x180", a.frames or 16, a.ref_spp or 4096
+        a.scenes, a.paths = ["paper", "glass-checker"], ["static", "orbit:1", "pan:1", "dolly:0.05"]
+        a.spp, a.modes, a.alphas = [1, 2, 4, 8, 16], ["none", "plain", "reproject"], ["0.1", "0.2", "auto"]
+        a.out = a.out or os.path.join(ROOT, "docs", "results")
+        a.docs = a.docs or os.path.join(ROOT, "docs", "results.md")
+    a.device_note = "lavapipe" if not a.quick else "quick"
+    if a.ref_spp < 4096 and not a.quick:
+        sys.exit("--ref-spp: the report's references need at least 4096 spp")
+    run_report(a)
+
+
+if __name__ == "__main__":
+    main()
