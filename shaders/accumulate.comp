@@ -68,20 +68,23 @@ History reproject(ivec2 pix, float t, inout uint mask) {
   ivec2 tap_xy[4];
   float tap_w[4];
   float inv_interp = 0.0;
+  bool any_sky = false;
   for (int k = 0; k < 4; ++k) {
     ivec2 o = ivec2(k & 1, k >> 1);
     tap_xy[k] = clamp(base + o, ivec2(0), ivec2(size) - 1);
     tap_w[k] = (o.x == 1 ? f.x : 1.0 - f.x) * (o.y == 1 ? f.y : 1.0 - f.y);
     taps[k] = imageLoad(hist_in, tap_xy[k]);
     inv_interp += tap_w[k] / taps[k].a;  // 1/inf = 0 for sky taps
+    any_sky = any_sky || is_sky(taps[k].a);
   }
   // The paper's test, relative so that it is scale invariant. First against
   // the history distance interpolated at P's position (1/distance, which is
-  // affine across a plane in screen space): on a surface seen at a grazing
+  // exactly affine across a plane for depth, very nearly so for distance): on a surface seen at a grazing
   // angle neighbouring pixels differ by more than the threshold although P
   // lies on the same surface. Where that fails (an edge between surfaces),
   // each tap is tested on its own and only matching taps are used.
-  bool continuous = !sky && abs(inv_interp * expected - 1.0) <= u.reject_threshold;
+  // A sky tap (1/inf = 0) never makes the neighbourhood continuous.
+  bool continuous = !sky && !any_sky && abs(inv_interp * expected - 1.0) <= u.reject_threshold;
   float weight_sum = 0.0, best_w = -1.0;
   ivec2 best = tap_xy[0];
   for (int k = 0; k < 4; ++k) {
@@ -124,6 +127,8 @@ void accumulate_pixel(ivec2 pix) {
   } else {
     h = kMode == kAccumPlain ? same_pixel(pix) : reproject(pix, t, mask);
   }
+  // A history of no frames (a pixel whose only sample was not finite) is none.
+  h.valid = h.valid && h.count > 0.0;
   float n = h.valid ? h.count : 0.0;
   // Fixed alpha (the paper's blend), or auto: the exact running mean 1/(n+1)
   // while the camera is still, never below alpha_floor while it moves.

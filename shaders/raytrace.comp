@@ -161,6 +161,12 @@ void main() {
     sum += trace_path(u.cam_origin.xyz, dir, rng, t);
     if (s == 0u) distance = t;
   }
-  imageStore(out_colour, ivec2(pix), vec4(sum / float(kSpp), 1.0));
+  vec3 colour = sum / float(kSpp);
+  if (has(kFeatureInjectNonFinite)) {
+    uint k = (pix.x * 7u + pix.y * 13u + u.frame) % 17u;
+    if (k == 0u) colour.g = uintBitsToFloat(0x7fc00000u);  // NaN
+    if (k == 1u) colour.r = uintBitsToFloat(0x7f800000u);  // +Inf
+  }
+  imageStore(out_colour, ivec2(pix), vec4(colour, 1.0));
   imageStore(out_distance, ivec2(pix), vec4(distance));
 }

@@ -99,6 +99,9 @@ AG_CONST kFeatureChecker = 32u;
 AG_CONST kFeatureSkyGradient = 64u;
 AG_CONST kFeatureEmitter = 128u;
 AG_CONST kFeatureAll = 255u;
+// A debug switch, not a scene feature (outside kFeatureAll): raytrace writes
+// NaN and +Inf samples at a fixed pattern of pixels, for the stability tests.
+AG_CONST kFeatureInjectNonFinite = 256u;
 
 // Material flags (Material.flags).
 AG_CONST kMatChecker = 1u;   // diffuse albedo is a 3D checkerboard of albedo / albedo2

@@ -258,6 +258,39 @@ TEST_F(Cli, ResumeWritesOnlyMissingFramesWithTheSameHistory) {
   EXPECT_EQ(slurp(path("f_05.exr")), f5);
 }
 
+TEST_F(Cli, ResumeWithEveryFrameOnDiskRendersNothing) {
+  std::string scene = write("scene.json", kScene);
+  const std::string args = "render " + scene + " --size 16x9 --frames 3 --out " + path("f_%02d.exr");
+  ASSERT_EQ(run(args).code, 0);
+  auto t0 = fs::last_write_time(path("f_02.exr"));
+  Result r = run(args + " --resume");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("nothing to render"), std::string::npos) << r.err;
+  EXPECT_EQ(fs::last_write_time(path("f_02.exr")), t0);
+}
+
+TEST_F(Cli, BadCameraPathFiles) {
+  std::string scene = write("scene.json", kScene);
+  const char* pose = R"({"position": [0, 1, 4], "look_at": [0, 0.5, 0], "up": [0, 1, 0], "vfov": 40})";
+  auto file = [&](const std::string& name, const std::string& text) { return write("scene-" + name, text); };
+  std::string frames = std::string("[") + pose + "]";
+  expect_bad_input("render " + scene + " --camera-path " +
+                       file("v.json", R"({"format": "afterglow-camera-path", "version": "1", "frames": )" + frames + "}"),
+                   {"version"});
+  expect_bad_input("render " + scene + " --camera-path " +
+                       file("f.json", R"({"format": 3, "version": 1, "frames": )" + frames + "}"),
+                   {"format"});
+  expect_bad_input("render " + scene + " --camera-path " +
+                       file("k.json", R"({"format": "afterglow-camera-path", "version": 1, "frames": [{"position": [0, 1, 4], "look_at": [0, 0, 0], "up": [0, 1, 0], "vfov": 40, "roll": 3}]})"),
+                   {"frames[0].roll", "unknown"});
+  expect_bad_input("render " + scene + " --camera-path " +
+                       file("s.json", R"({"format": "afterglow-camera-path", "version": 1, "settings": {"exposure": 100}, "frames": )" + frames + "}"),
+                   {"settings.exposure"});
+  expect_bad_input("render " + scene + " --frames 5 --camera-path " +
+                       file("n.json", R"({"format": "afterglow-camera-path", "version": 1, "frames": )" + frames + "}"),
+                   {"--frames"});
+}
+
 TEST_F(Cli, ResumeNeedsAFrameNumber) {
   std::string scene = write("scene.json", kScene);
   expect_bad_input("render " + scene + " --frames 3 --resume --out " + path("o.exr"), {"--resume"});
@@ -292,7 +325,11 @@ TEST_F(Cli, DumpWritesEveryPipelineImage) {
                            "tonemapped.R", "nan_replaced.Y"})
       EXPECT_EQ(ag::io::read_exr_channel(path(f), ch, w, h).size(), 32u * 18u) << f << " " << ch;
   }
-  EXPECT_NE(r.out.find("non-finite samples replaced"), std::string::npos);
+  EXPECT_NE(r.out.find(", 0 non-finite samples replaced"), std::string::npos) << r.out;
+  // With the debug switch, the dump counts the replaced samples (2 of 17 pixels).
+  Result inj = run("dump " + scene + " --size 34x17 --frames 3 --debug-inject-nonfinite --out " + path("dump2"));
+  ASSERT_EQ(inj.code, 0) << inj.err;
+  EXPECT_NE(inj.out.find(", 68 non-finite samples replaced"), std::string::npos) << inj.out;
 }
 
 }  // namespace

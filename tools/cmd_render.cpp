@@ -88,6 +88,10 @@ int run_render(RenderCommand& c) {
   if (c.resume) {
     if (!every_frame) throw InputError("--resume: needs an --out name with a frame number (e.g. frame_%04d.png)");
     start = first_missing_frame(c, job.frames);
+    if (start == job.frames) {
+      std::fprintf(stderr, "afterglow: --resume: all %u frames are on disk; nothing to render\n", job.frames);
+      return kExitOk;
+    }
   }
 
   vk::Context ctx(c.flags.device.options());

@@ -25,6 +25,7 @@ struct RenderFlags {
   float reject_threshold = 0.05f;
   float cut_threshold = 0.5f;
   bool generic = false;
+  bool inject_nonfinite = false;
   DeviceFlags device;
 };
 

@@ -43,14 +43,21 @@ CameraPath::Recorded read_settings(const json& j, const std::string& path) {
   count("height", r.height);
   count("spp", r.spp);
   count("max_depth", r.max_depth);
+  if (r.max_depth > 1024) throw InputError(path + ": settings.max_depth: must be in [1, 1024]");
   if (j.contains("seed")) {
-    if (!j["seed"].is_number_unsigned()) throw InputError(path + ": settings.seed: must be a whole number");
+    if (!j["seed"].is_number_unsigned() || j["seed"].get<uint64_t>() > 0xffffffffull)
+      throw InputError(path + ": settings.seed: must be a whole number in [0, 4294967295]");
     r.seed = j["seed"].get<uint32_t>();
     r.has_seed = true;
   }
-  if (j.contains("accumulate")) r.accumulate = j["accumulate"].get<std::string>();
+  if (j.contains("accumulate")) {
+    if (!j["accumulate"].is_string()) throw InputError(path + ": settings.accumulate: must be a string");
+    r.accumulate = j["accumulate"].get<std::string>();
+  }
   if (j.contains("alpha")) r.alpha = j["alpha"].is_string() ? j["alpha"].get<std::string>() : j["alpha"].dump();
   if (j.contains("exposure")) {
+    if (!j["exposure"].is_number() || !(std::fabs(j["exposure"].get<double>()) <= 64.0))
+      throw InputError(path + ": settings.exposure: must be a number of stops in [-64, 64]");
     r.exposure = j["exposure"].get<float>();
     r.has_exposure = true;
   }
@@ -66,12 +73,14 @@ std::vector<CameraPose> read_path_file(const std::string& path, CameraPath::Reco
   } catch (const json::exception& e) {
     throw InputError(path + ": malformed JSON: " + e.what());
   }
-  if (!root.is_object() || root.value("format", "") != "afterglow-camera-path")
+  if (!root.is_object() || !root.contains("format") || !root["format"].is_string() ||
+      root["format"].get<std::string>() != "afterglow-camera-path")
     throw InputError(path + ": format: must be \"afterglow-camera-path\"");
   for (auto it = root.begin(); it != root.end(); ++it)
     if (it.key() != "format" && it.key() != "version" && it.key() != "frames" && it.key() != "settings")
       throw InputError(path + ": " + it.key() + ": unknown field (allowed: format, version, frames, settings)");
-  if (root.value("version", 0) != 1) throw InputError(path + ": version: must be 1");
+  if (!root.contains("version") || !root["version"].is_number_integer() || root["version"].get<int>() != 1)
+    throw InputError(path + ": version: must be the number 1");
   if (root.contains("settings")) recorded = read_settings(root["settings"], path);
   if (!root.contains("frames") || !root["frames"].is_array() || root["frames"].empty())
     throw InputError(path + ": frames: must be a non-empty array of poses");
@@ -80,6 +89,9 @@ std::vector<CameraPose> read_path_file(const std::string& path, CameraPath::Reco
     const json& f = root["frames"][i];
     std::string where = path + ": frames[" + std::to_string(i) + "]";
     if (!f.is_object()) throw InputError(where + ": must be an object");
+    for (auto it = f.begin(); it != f.end(); ++it)
+      if (it.key() != "position" && it.key() != "look_at" && it.key() != "up" && it.key() != "vfov")
+        throw InputError(where + "." + it.key() + ": unknown field (allowed: look_at, position, up, vfov)");
     for (const char* key : {"position", "look_at", "up", "vfov"})
       if (!f.contains(key)) throw InputError(where + "." + key + ": missing");
     CameraPose p;

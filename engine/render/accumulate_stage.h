@@ -41,8 +41,9 @@ struct AccumulateStage {
 // debug: the debug images are full size, so the kAccumWithDebug variant exists.
 AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, bool debug, VkDescriptorPool pool,
                                         const std::vector<VkBuffer>& frame_uniforms, const AccumulateInputs& in);
-// still: the camera did not move, so the plain pipeline gives the same result
-// without the reprojection arithmetic.
+// still: the camera did not move, so the history of a pixel is the same pixel:
+// the plain pipeline takes it without the reprojection arithmetic (reprojecting
+// would resample it between this and the last frame's jitter, a slight blur).
 void record_accumulate(VkCommandBuffer cmd, const AccumulateStage& st, uint32_t slot, uint32_t parity, bool still,
                        AccumulateOutputs outputs, uint32_t width, uint32_t height);
 void destroy(const vk::Context& ctx, AccumulateStage& st);

@@ -54,7 +54,8 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
       {gpu::kSpecPlaneCount, uint32_t(scene.planes.size())},
       {gpu::kSpecMaxDepth, s.max_depth},
       {gpu::kSpecSpp, s.spp},
-      {gpu::kSpecFeatures, s.generic ? gpu::kFeatureAll : scene_features(scene)},
+      {gpu::kSpecFeatures, (s.generic ? gpu::kFeatureAll : scene_features(scene)) |
+                               (s.inject_nonfinite ? gpu::kFeatureInjectNonFinite : 0u)},
   };
   st.pipeline = vk::create_compute_pipeline(ctx, "raytrace.comp.spv", bindings, spec);
 

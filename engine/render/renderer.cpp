@@ -30,10 +30,11 @@ void copy_image_to_buffer(VkCommandBuffer cmd, const vk::Image& img, const vk::B
   vkCmdCopyImageToBuffer(cmd, img.image, kCopySrc, buf.buffer, 1, &region);
 }
 
-// A write-after-read hazard: earlier reads (shaders, copies) of img finish
-// before a shader writes it.
+// Earlier reads (shaders, copies) of img finish before a shader writes it
+// (write after read), and earlier writes are ordered before it too (write after
+// write: an image written on two frames with no read between them).
 vk::ImageBarrier before_write(const vk::Image& img) {
-  return {img.image, kCompute | kCopy, kRead | kCopyRead, kCompute, kWrite, kGeneral, kGeneral};
+  return {img.image, kCompute | kCopy, kRead | kWrite | kCopyRead, kCompute, kWrite, kGeneral, kGeneral};
 }
 // A read-after-write hazard: a shader's writes are visible to a later shader.
 vk::ImageBarrier before_read(const vk::Image& img) {
