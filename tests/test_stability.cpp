@@ -356,12 +356,14 @@ TEST(Stability, BlendIsUnbiasedForEveryAlpha) {
   Scene scene = parse_scene(plane, "plane.json");
   const double exact = 2.0 / 3.0;  // E[cos theta] of a cosine-weighted bounce
   for (float alpha : {1.0f, 0.5f, 0.1f, 0.01f, 0.001f, 0.0f}) {
-    RenderSettings s = small(32, 32, 1, 2, gpu::kAccumPlain, alpha);
+    // 4 spp at 64x64 over 200 frames: the mean's own noise (about 2e-4
+    // relative at alpha 1) stays well inside the 1e-3 bound.
+    RenderSettings s = small(64, 64, 4, 2, gpu::kAccumPlain, alpha);
     // Converged: the first frame's weight (1 - alpha)^n has faded (5 / alpha
-    // frames); the image mean over the last 100 frames.
+    // frames); the image mean over the last 200 frames.
     const uint32_t frames = std::max(400u, uint32_t(alpha > 0 ? 5.0f / alpha : 0.0f));
     std::vector<uint32_t> read;
-    for (uint32_t f = frames - 100; f < frames; ++f) read.push_back(f);
+    for (uint32_t f = frames - 200; f < frames; ++f) read.push_back(f);
     double sum = 0;
     render_sequence(scene, s, parse_camera_path("static"), frames, read,
                     [&](uint32_t, const FrameImages& img) { sum += image_mean(img).mean; });
