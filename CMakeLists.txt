@@ -68,6 +68,7 @@ add_library(afterglow_engine STATIC
   engine/vk/resources.cpp
   engine/vk/barrier.cpp
   engine/vk/pipeline.cpp
+  engine/vk/pipeline_cache.cpp
   engine/vk/timer.cpp
   engine/scene/loader.cpp
   engine/scene/features.cpp

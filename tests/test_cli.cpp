@@ -291,6 +291,30 @@ TEST_F(Cli, BadCameraPathFiles) {
                    {"--frames"});
 }
 
+TEST_F(Cli, CorruptOrForeignPipelineCacheIsIgnoredWithAWarning) {
+  std::string scene = write("scene.json", kScene);
+  const std::string args = "render " + scene + " --size 16x9 --cache-dir " + path("cache") + " --out " + path("o.exr");
+  ASSERT_EQ(run(args).code, 0);
+  std::string file;
+  for (const auto& e : fs::directory_iterator(path("cache"))) file = e.path().string();
+  ASSERT_NE(file, "") << "the cache file is written";
+  std::string good = slurp(file);
+  EXPECT_EQ(run(args).err, "") << "a valid cache is used silently";
+  write("cache/" + fs::path(file).filename().string(), "not a pipeline cache");
+  Result corrupt = run(args);
+  EXPECT_EQ(corrupt.code, 0) << corrupt.err;
+  EXPECT_NE(corrupt.err.find("warning: ignoring pipeline cache"), std::string::npos) << corrupt.err;
+  // A well-formed header of another device.
+  std::string foreign = good;
+  ASSERT_GE(foreign.size(), 32u);
+  foreign[8] ^= 0x5a;  // vendorID
+  write("cache/" + fs::path(file).filename().string(), foreign);
+  Result other = run(args);
+  EXPECT_EQ(other.code, 0) << other.err;
+  EXPECT_NE(other.err.find("another device"), std::string::npos) << other.err;
+  EXPECT_EQ(run(args).err, "") << "and replaced by a valid one";
+}
+
 TEST_F(Cli, ResumeNeedsAFrameNumber) {
   std::string scene = write("scene.json", kScene);
   expect_bad_input("render " + scene + " --frames 3 --resume --out " + path("o.exr"), {"--resume"});

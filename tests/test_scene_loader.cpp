@@ -128,6 +128,8 @@ TEST(SceneFeatures, ShippedScenes) {
   EXPECT_EQ(f("glass-checker.json"), kFeatureDiffuse | kFeatureChecker | kFeatureDielectric | kFeatureAbsorption |
                                          kFeatureEmitter | kFeatureSkyGradient);
   EXPECT_EQ(f("furnace.json"), kFeatureDiffuse);
+  EXPECT_EQ(f("diffuse.json"), kFeatureDiffuse | kFeatureEmitter);
+  EXPECT_EQ(f("all-features.json"), kFeatureAll);
   EXPECT_EQ(f("furnace-glass.json"), kFeatureDielectric);
 }
 

@@ -9,6 +9,9 @@ namespace ag::cli {
 
 void add_device_flags(CLI::App* cmd, DeviceFlags& flags) {
   cmd->add_option("--device", flags.device, "Vulkan device: an index or a name substring (see 'afterglow devices')");
+  cmd->add_option("--cache-dir", flags.cache_dir,
+                  "folder of the on-disk pipeline cache (default $XDG_CACHE_HOME/afterglow or ~/.cache/afterglow; "
+                  "none: no file)");
   cmd->add_flag("--validation", flags.validation,
                 "enable VK_LAYER_KHRONOS_validation with synchronization validation; exit 1 on any message");
 }

@@ -13,7 +13,14 @@ namespace ag::cli {
 struct DeviceFlags {
   std::string device;
   bool validation = false;
-  vk::ContextOptions options() const { return {device, validation}; }
+  std::string cache_dir;
+  vk::ContextOptions options() const {
+    vk::ContextOptions o;
+    o.device = device;
+    o.validation = validation;
+    o.cache_dir = cache_dir;
+    return o;
+  }
 };
 
 void add_device_flags(CLI::App* cmd, DeviceFlags& flags);

@@ -272,11 +272,13 @@ Context::Context(const ContextOptions& options) {
   cmd_write_timestamp2 =
       reinterpret_cast<PFN_vkCmdWriteTimestamp2>(load("vkCmdWriteTimestamp2", "vkCmdWriteTimestamp2KHR"));
   queue_submit2 = reinterpret_cast<PFN_vkQueueSubmit2>(load("vkQueueSubmit2", "vkQueueSubmit2KHR"));
+  pipeline_cache = open_pipeline_cache(*this, options.cache_dir);
 }
 
 Context::~Context() {
   if (device) {
     vkDeviceWaitIdle(device);
+    close_pipeline_cache(*this, pipeline_cache);
     vkDestroyDevice(device, nullptr);
   }
   if (surface) vkDestroySurfaceKHR(instance, surface, nullptr);

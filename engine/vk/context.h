@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "vk/pipeline_cache.h"
+
 namespace ag::vk {
 
 struct ContextOptions {
@@ -20,6 +22,8 @@ struct ContextOptions {
   // queue must then also present to it, and VK_KHR_swapchain is enabled.
   std::vector<std::string> instance_extensions;
   std::function<VkSurfaceKHR(VkInstance)> create_surface;
+  // The on-disk pipeline cache's folder: "" the default, "none" no file.
+  std::string cache_dir;
 };
 
 struct DeviceInfo {
@@ -62,6 +66,9 @@ class Context {
   PFN_vkQueueSubmit2 queue_submit2 = nullptr;
 
   uint32_t find_memory_type(uint32_t type_bits, VkMemoryPropertyFlags wanted) const;
+
+  // Every pipeline is created through this cache; saved when the context goes.
+  PipelineCache pipeline_cache;
 
  private:
   static VKAPI_ATTR VkBool32 VKAPI_CALL on_message(VkDebugUtilsMessageSeverityFlagBitsEXT severity,

@@ -75,7 +75,8 @@ ComputePipeline create_compute_pipeline(const Context& ctx, const std::string& s
   info.stage.pName = "main";
   info.stage.pSpecializationInfo = spec.empty() ? nullptr : &spec_info;
   info.layout = p.layout;
-  VkResult r = vkCreateComputePipelines(ctx.device, cache, 1, &info, nullptr, &p.pipeline);
+  VkResult r = vkCreateComputePipelines(ctx.device, cache ? cache : ctx.pipeline_cache.cache, 1, &info, nullptr,
+                                        &p.pipeline);
   vkDestroyShaderModule(ctx.device, module, nullptr);
   VK_CHECK(r);
   return p;

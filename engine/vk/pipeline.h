@@ -29,6 +29,7 @@ struct ComputePipeline {
 };
 
 // bindings: descriptor types in binding order 0..n-1, all visible to compute.
+// cache: VK_NULL_HANDLE = the context's on-disk pipeline cache.
 ComputePipeline create_compute_pipeline(const Context& ctx, const std::string& spirv_name,
                                         const std::vector<VkDescriptorType>& bindings,
                                         const std::vector<SpecConstant>& spec,

@@ -1,0 +1,64 @@
+// The feature-specialised raytrace pipeline against the generic one.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "render_helpers.h"
+#include "scene/features.h"
+#include "shared.h"
+
+namespace ag::test {
+namespace {
+
+FrameImages render_scene(const std::string& name, bool generic) {
+  Scene scene = load_scene(std::string(AFTERGLOW_SOURCE_DIR "/scenes/") + name);
+  RenderSettings s;
+  s.width = 96;
+  s.height = 54;
+  s.spp = 4;
+  s.max_depth = 8;
+  s.seed = 3;
+  s.generic = generic;
+  s.tonemap = true;
+  Renderer r(context(), scene, s);
+  r.submit_frame(pose_from(scene.camera), 0, true);
+  r.finish();
+  return r.read_back();
+}
+
+// Identical bytes: the specialisation removes code whose branches a scene
+// never takes, so no float operation of a taken path changes (the compiler is
+// not allowed to reassociate float arithmetic without fast-math).
+TEST(Specialisation, SameImageAsTheGenericPipeline) {
+  for (const char* name : {"paper.json", "glass-checker.json", "diffuse.json", "all-features.json", "furnace.json"}) {
+    FrameImages a = render_scene(name, false), b = render_scene(name, true);
+    EXPECT_EQ(a.colour, b.colour) << name;
+    EXPECT_EQ(a.distance, b.distance) << name;
+    EXPECT_EQ(a.ldr, b.ldr) << name;
+  }
+}
+
+TEST(Specialisation, EveryFeatureSceneRendersCorrectly) {
+  Scene scene = load_scene(AFTERGLOW_SOURCE_DIR "/scenes/all-features.json");
+  EXPECT_EQ(scene_features(scene), gpu::kFeatureAll) << describe_features(scene_features(scene));
+  FrameImages img = render_scene("all-features.json", false);
+  double sum = 0;
+  for (float v : img.colour) {
+    ASSERT_TRUE(std::isfinite(v));
+    ASSERT_GE(v, 0.0f);
+    sum += v;
+  }
+  EXPECT_GT(sum / img.colour.size(), 0.05) << "lit, not black";
+  // The checker shows: dark and light ground pixels in the bottom rows.
+  int dark = 0, light = 0;
+  for (uint32_t x = 0; x < img.width; ++x) {
+    float g = img.ldr[4 * ((img.height - 2) * img.width + x) + 1];
+    dark += g < 80;
+    light += g > 120;
+  }
+  EXPECT_GT(dark, 5);
+  EXPECT_GT(light, 5);
+}
+
+}  // namespace
+}  // namespace ag::test
