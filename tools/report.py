@@ -282,12 +282,13 @@ def run_report(a):
                                 "rejected_fraction": float(rejected.mean()) if rejected is not None else float("nan"),
                             })
                             # Recovery of disoccluded pixels: error against the age of their history.
-                            if mode == "reproject" and alpha == a.alphas[-1] and spp == 1 and count is not None and i > 0:
+                            if (mode == "reproject" and alpha == a.alphas[-1] and spp == 1 and count is not None
+                                    and i > 0 and path != "static"):
                                 rel = ((rgb - ref) ** 2 / (ref * ref + 0.01)).mean(-1)
                                 rec = recovery.setdefault((scene_name, path), {})
-                                for age in range(1, 17):
+                                for age in range(1, a.frames + 1):
                                     sel = count == age
-                                    if sel.any():
+                                    if sel.sum() >= 20:  # enough pixels for a mean
                                         rec.setdefault(age, []).append(float(rel[sel].mean()))
                         print("  %s %s spp %d %s alpha %s: relMSE (last frame) %.4g, %.2f ms/frame" % (
                             scene_name, path, spp, mode, alpha, rows[-1]["relmse"], np.median(ms)), flush=True)
@@ -478,16 +479,21 @@ def write_markdown(a, summary, recovery, device, total, engine, figures):
             pl = find(scene=scene, path=path, spp=1, accumulate="plain", alpha=a.alphas[0])
             no = find(scene=scene, path=path, spp=1, accumulate="none")
             if rp and pl and no:
+                gain_d, gain_s = no["diffuse"] / rp["diffuse"], no["specular"] / rp["specular"]
                 answers.append(
                     "- **%s, reprojection against plain accumulation under `%s`** (1 spp, alpha %s, figure "
-                    "`error-over-frames-%s.png`): relMSE %s with reprojection, %s with plain accumulation (%.1fx), "
-                    "%s without accumulation. Diffuse first hits: %s against %s without accumulation "
-                    "(%.1fx lower); specular and refractive first hits: %s against %s (%.1fx lower), the paper's "
-                    "stated limitation." % (
+                    "`error-over-frames-%s.png`): relMSE %s with reprojection, %s with plain accumulation (%.1fx "
+                    "lower with reprojection), %s without accumulation. By first hit: diffuse pixels %s against %s "
+                    "without accumulation (%.1fx lower), specular and refractive pixels %s against %s (%.1fx lower). "
+                    "%s" % (
                         scene, path, a.alphas[0], scene, fmt(rp["relmse"]), fmt(pl["relmse"]),
                         pl["relmse"] / rp["relmse"], fmt(no["relmse"]), fmt(rp["diffuse"]), fmt(no["diffuse"]),
-                        no["diffuse"] / rp["diffuse"], fmt(rp["specular"]), fmt(no["specular"]),
-                        no["specular"] / rp["specular"]))
+                        gain_d, fmt(rp["specular"]), fmt(no["specular"]), gain_s,
+                        "The paper's stated limitation shows: reflections and refractions gain less than diffuse "
+                        "surfaces." if gain_s < gain_d else
+                        "Here reflections and refractions gain as much or more: the paper's stated limitation does "
+                        "not show at this motion (their history is kept, so their noise falls; what is lost is "
+                        "sharpness, which relMSE against the moving reference weighs less than noise)."))
             if rp and no and not math.isnan(rp["rejected"]):
                 answers.append(
                     "- **%s, disoccluded pixels under `%s`**: %s %% of the pixels are rejected per frame; their "
@@ -496,16 +502,24 @@ def write_markdown(a, summary, recovery, device, total, engine, figures):
                         scene, path, fmt(100 * rp["rejected_fraction"], 2), fmt(rp["rejected"]), fmt(rp["relmse"]),
                         fmt(no["relmse"])))
         for (sc, path), rec in recovery.items():
-            if sc != scene or not rec:
+            if sc != scene or len(rec) < 3:
                 continue
             ages = sorted(rec)
-            steady = np.mean(rec[ages[-1]])
-            first = np.mean(rec[ages[0]])
-            within = next((k for k in ages if np.mean(rec[k]) <= 2 * steady), ages[-1])
-            answers.append(
-                "- **%s, recovery after disocclusion under `%s`**: a pixel's relMSE is %s one frame after its "
-                "history was rejected and falls to within 2x of the %s it reaches after %d frames after %d frames "
-                "(figure `recovery.png`)." % (scene, path, fmt(first), fmt(steady), ages[-1], within))
+            curve = {k: float(np.mean(rec[k])) for k in ages}
+            steady = curve[ages[-1]]
+            first = curve[ages[0]]
+            if first > 2 * steady:
+                within = next(k for k in ages if curve[k] <= 2 * steady)
+                answers.append(
+                    "- **%s, recovery after disocclusion under `%s`** (reproject, 1 spp, alpha %s, figure "
+                    "`recovery.png`): pixels whose history was rejected have relMSE %s on their first frame; it "
+                    "falls to within 2x of the %s of pixels with %d frames of history after %d frames." % (
+                        scene, path, a.alphas[-1], fmt(first), fmt(steady), ages[-1], within))
+            else:
+                answers.append(
+                    "- **%s, recovery after disocclusion under `%s`**: the few rejected pixels (relMSE %s on their "
+                    "first frame) are no noisier than those with %d frames of history (%s): too few to measure a "
+                    "recovery." % (scene, path, fmt(first), ages[-1], fmt(steady)))
     if "recovery" in figures:
         L.append("\n## Recovery of disoccluded pixels\n")
         L.append("![Recovery](%s/%s)\n" % (rel_dir, figures["recovery"]))
@@ -528,6 +542,8 @@ def main():
     p.add_argument("--docs", default=None, help="the Markdown page (default docs/results.md; none with --quick)")
     p.add_argument("--cache", default=os.path.join(ROOT, "out", "reference-cache"))
     p.add_argument("--no-flip", dest="flip", action="store_false")
+    p.add_argument("--replot", action="store_true",
+                   help="rebuild the tables, plots and page from the CSV and JSON of the last run (no rendering)")
     a = p.parse_args()
     a.command = "python3 tools/report.py" + (" --quick" if a.quick else "")
     if a.quick:
@@ -544,7 +560,34 @@ def main():
     a.device_note = "lavapipe" if not a.quick else "quick"
     if a.ref_spp < 4096 and not a.quick:
         sys.exit("--ref-spp: the report's references need at least 4096 spp")
-    run_report(a)
+    if a.replot:
+        replot(a)
+    else:
+        run_report(a)
+
+
+def replot(a):
+    """The page and plots again from results.csv and summary.json (e.g. after editing this script's text)."""
+    rows = []
+    with open(os.path.join(a.out, "results.csv")) as f:
+        for r in csv.DictReader(f):
+            for k in ("spp", "frame"):
+                r[k] = int(r[k])
+            for k in ("gpu_ms", "relmse", "rmse", "psnr", "flip", "relmse_diffuse", "relmse_specular",
+                      "relmse_rejected", "rejected_fraction"):
+                r[k] = float(r[k])
+            rows.append(r)
+    with open(os.path.join(a.out, "summary.json")) as f:
+        old = json.load(f)
+    recovery = {tuple(k.split(" ", 1)): {int(age): [v] for age, v in rec.items()}
+                for k, rec in old["recovery"].items() if not k.endswith(" static")}
+
+    class Past:
+        reference_seconds = old["reference_seconds"]
+        references_rendered = old["references_rendered"]
+        references_cached = old["references_cached"]
+
+    write_outputs(a, rows, recovery, old["device"], old["seconds"], Past)
 
 
 if __name__ == "__main__":
