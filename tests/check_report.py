@@ -51,7 +51,8 @@ for name in ("error-vs-time-paper.png", "error-over-frames-paper.png", "recovery
     check(os.path.getsize(os.path.join(out, name)) > 1000, "%s written" % name)
 summary = json.load(open(os.path.join(out, "summary.json")))
 check(summary["references_rendered"] + summary["references_cached"] >= 9, "references counted")
-check(len(summary["recovery"]) == 2, "recovery curves for both paths")
+check(list(summary["recovery"]) == ["paper orbit:2"], "a recovery curve for the moving path only: %s" % list(summary["recovery"]))
+check(len(summary["recovery"].get("paper orbit:2", {})) >= 1, "the recovery curve has points")
 
 if failures:
     print("report check failed:\n  " + "\n  ".join(failures))
