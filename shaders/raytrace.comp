@@ -18,12 +18,14 @@ layout(constant_id = kSpecPlaneCount) const uint kPlaneCount = 1;
 layout(constant_id = kSpecMaxDepth) const uint kMaxDepth = 8;
 layout(constant_id = kSpecSpp) const uint kSpp = 1;
 layout(constant_id = kSpecFeatures) const uint kFeatures = kFeatureAll;
+layout(constant_id = kSpecLightCount) const uint kLightCount = 0;
 
 bool has(uint feature) { return (kFeatures & feature) != 0u; }
 
 layout(std140, binding = kRtBindingFrame) uniform FrameBlock { FrameUniforms u; };
 layout(std140, binding = kRtBindingScene) uniform SceneBlock { SceneUniforms scene; };
-layout(binding = kRtBindingColour, rgba32f) uniform writeonly image2D out_colour;
+layout(binding = kRtBindingColour, rgba32f) uniform image2D out_colour;  // read from the second pass on
+layout(push_constant) uniform PassBlock { RaytracePass pass; };
 layout(binding = kRtBindingDistance, r32f) uniform writeonly image2D out_distance;
 
 struct Hit {
@@ -104,10 +106,67 @@ vec3 sky_radiance(vec3 d) {
   return u.sky_a.rgb;
 }
 
+// Next-event estimation: a direction towards one light, uniform in the cone
+// the sphere subtends from p (pdf 1 / solid angle), the light chosen by power.
+struct LightSample {
+  vec3 dir;
+  float pdf;      // solid-angle density, the light choice included
+  uint light;
+  bool valid;
+};
+
+// 1 - cos(theta_max) for a sphere of radius^2 r2 at distance^2 d2, without the
+// cancellation of 1 - sqrt(1 - x) for small lights: x / (1 + sqrt(1 - x)).
+float one_minus_cos_max(float r2, float d2) {
+  float x = r2 / d2;
+  return x / (1.0 + sqrt(max(0.0, 1.0 - x)));
+}
+
+LightSample sample_light(vec3 p, inout uint rng) {
+  LightSample ls;
+  float u = rng_next(rng);
+  float acc = 0.0;
+  ls.light = kLightCount - 1u;
+  for (uint i = 0u; i < kLightCount; ++i) {
+    float prob = scene.lights[i].radiance_prob.a;
+    if (u >= acc && u < acc + prob) ls.light = i;
+    acc += prob;
+  }
+  vec4 cr = scene.lights[ls.light].center_radius;
+  vec3 to = cr.xyz - p;
+  float d2 = dot(to, to), r2 = cr.w * cr.w;
+  float omc = one_minus_cos_max(r2, d2);
+  float cos_t = 1.0 - rng_next(rng) * omc;
+  float sin_t = sqrt(max(0.0, 1.0 - cos_t * cos_t));
+  float phi = 2.0 * kPi * rng_next(rng);
+  vec3 w = to * inversesqrt(d2);
+  vec3 a = abs(w.x) > 0.9 ? vec3(0.0, 1.0, 0.0) : vec3(1.0, 0.0, 0.0);
+  vec3 t = normalize(cross(a, w)), b = cross(w, t);
+  ls.dir = normalize(sin_t * cos(phi) * t + sin_t * sin(phi) * b + cos_t * w);
+  ls.pdf = scene.lights[ls.light].radiance_prob.a / (2.0 * kPi * omc);
+  ls.valid = d2 > r2;  // not inside the light
+  return ls;
+}
+
+// The density sample_light would have given direction towards light i from p.
+float light_pdf(vec3 p, uint i) {
+  vec4 cr = scene.lights[i].center_radius;
+  vec3 to = cr.xyz - p;
+  return scene.lights[i].radiance_prob.a / (2.0 * kPi * one_minus_cos_max(cr.w * cr.w, dot(to, to)));
+}
+
+// Power heuristic (beta = 2) weight of the strategy with density a.
+float power_heuristic(float a, float b) { return (a * a) / max(a * a + b * b, 1e-30); }
+
 vec3 trace_path(vec3 o, vec3 d, inout uint rng, out float first_t) {
+  const bool nee = has(kFeatureLightSampling) && kLightCount > 0u;
   vec3 radiance = vec3(0.0);
   vec3 throughput = vec3(1.0);
   first_t = kInfinity;
+  // The previous vertex, for the MIS weight of an emitter the BSDF sample hits.
+  bool prev_diffuse = false;
+  float prev_pdf = 0.0;
+  vec3 prev_p = vec3(0.0);
   for (uint depth = 0u; depth < kMaxDepth; ++depth) {
     Hit h;
     if (!closest_hit(o, d, h)) {
@@ -121,13 +180,40 @@ vec3 trace_path(vec3 o, vec3 d, inout uint rng, out float first_t) {
     // A segment that ends on a back face travelled inside that object.
     if (has(kFeatureAbsorption) && !entering) throughput *= transmittance(m.absorption.rgb, h.t);
     if (has(kFeatureEmitter) && (m.flags & kMatEmissive) != 0u) {
-      radiance += throughput * m.emission.rgb;
+      // After a diffuse vertex light sampling could have found this light too:
+      // weight by MIS. After the camera or a specular vertex: in full.
+      float w = 1.0;
+      if (nee && prev_diffuse) {
+        uint li = 0u;
+        for (uint i = 0u; i < kLightCount; ++i)
+          if (scene.lights[i].material == h.material) li = i;
+        w = power_heuristic(prev_pdf, light_pdf(prev_p, li));
+      }
+      radiance += throughput * m.emission.rgb * w;
       break;
     }
     float lobe = rng_next(rng);
     vec3 next;
+    prev_diffuse = false;
     if (has(kFeatureDiffuse) && lobe < m.diffuse_albedo.a) {
-      scatter_diffuse(n, diffuse_albedo(m, h.p), rng, next, throughput);
+      vec3 albedo = diffuse_albedo(m, h.p);
+      // Light sampling, if a shadow segment still fits in max_depth.
+      if (nee && depth + 1u < kMaxDepth) {
+        LightSample ls = sample_light(h.p, rng);
+        float cos_l = dot(n, ls.dir);
+        if (ls.valid && cos_l > 0.0) {
+          Hit sh;
+          // Anything in between, glass included, blocks it (no caustics by light sampling).
+          if (closest_hit(spawn_origin(h, n, ls.dir), ls.dir, sh) && sh.material == scene.lights[ls.light].material) {
+            float w = power_heuristic(ls.pdf, cos_l / kPi);
+            radiance += throughput * (albedo / kPi) * scene.lights[ls.light].radiance_prob.rgb * cos_l * w / ls.pdf;
+          }
+        }
+      }
+      scatter_diffuse(n, albedo, rng, next, throughput);
+      prev_diffuse = true;
+      prev_pdf = max(dot(n, next), 0.0) / kPi;
+      prev_p = h.p;
     } else if (has(kFeatureMetal) && lobe < m.diffuse_albedo.a + m.metal_albedo.a) {
       float fuzz = has(kFeatureFuzz) ? m.fuzz : 0.0;
       if (!scatter_metal(d, n, m.metal_albedo.rgb, fuzz, rng, next, throughput)) break;
@@ -147,9 +233,12 @@ void main() {
   if (pix.x >= u.width || pix.y >= u.height) return;
   vec2 size = vec2(u.width, u.height);
   uint pixel_index = pix.y * u.width + pix.x;
-  vec3 sum = vec3(0.0);
+  // Compensated (Kahan) summation: a plain float sum of thousands of samples
+  // drifts (32768 samples of a constant 0.1 came out 3 % low).
+  vec3 sum = vec3(0.0), carry = vec3(0.0);
   float distance = kInfinity;
-  for (uint s = 0u; s < kSpp; ++s) {
+  for (uint k = 0u; k < kSpp; ++k) {
+    uint s = pass.first_sample + k;
     uint rng = rng_init(u.seed, u.frame, pixel_index, s);
     // Box filter: a uniform position inside the pixel. Sample 0 takes the
     // frame's shared offset (see FrameUniforms.jitter), uniform over frames.
@@ -158,15 +247,20 @@ void main() {
     vec2 uv = (vec2(pix) + jitter) / size;
     vec3 dir = normalize(u.cam_top_left.xyz + uv.x * u.cam_horizontal.xyz + uv.y * u.cam_vertical.xyz);
     float t;
-    sum += trace_path(u.cam_origin.xyz, dir, rng, t);
+    vec3 y = trace_path(u.cam_origin.xyz, dir, rng, t) - carry;
+    vec3 total = sum + y;
+    carry = (total - sum) - y;
+    sum = total;
     if (s == 0u) distance = t;
   }
   vec3 colour = sum / float(kSpp);
+  // Passes of equal size: the running mean of the passes' means.
+  if (pass.pass > 0u) colour = mix(imageLoad(out_colour, ivec2(pix)).rgb, colour, 1.0 / float(pass.pass + 1u));
   if (has(kFeatureInjectNonFinite)) {
     uint k = (pix.x * 7u + pix.y * 13u + u.frame) % 17u;
     if (k == 0u) colour.g = uintBitsToFloat(0x7fc00000u);  // NaN
     if (k == 1u) colour.r = uintBitsToFloat(0x7f800000u);  // +Inf
   }
   imageStore(out_colour, ivec2(pix), vec4(colour, 1.0));
-  imageStore(out_distance, ivec2(pix), vec4(distance));
+  if (pass.pass == 0u) imageStore(out_distance, ivec2(pix), vec4(distance));
 }

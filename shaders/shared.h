@@ -23,6 +23,20 @@ using uint = uint32_t;
 AG_CONST kTileX = 8;
 AG_CONST kTileY = 8;
 
+// A frame's samples are traced in passes of at most this many loop iterations
+// per invocation: llvmpipe gives each invocation a budget of 65535 loop
+// iterations in all (its loop limiter) and silently stops looping beyond it,
+// so 32768 samples of 8 segments in one dispatch came out dark. Half the
+// budget leaves room for the other loops.
+AG_CONST kLoopBudgetPerPass = 32768;
+
+// Push constants of the raytrace stage: which pass of the frame's samples.
+struct RaytracePass {
+  uint first_sample;  // index of this pass's first sample
+  uint pass;          // 0: write; later passes blend into the running mean
+  uint pad0, pad1;
+};
+
 // Descriptor set 0 of the raytrace stage.
 AG_CONST kRtBindingFrame = 0;     // uniform FrameUniforms
 AG_CONST kRtBindingScene = 1;     // uniform SceneUniforms
@@ -37,6 +51,7 @@ AG_CONST kRtBindingDistance = 3;  // storage image r32f, written
 AG_CONST kMaxSpheres = 128;
 AG_CONST kMaxPlanes = 16;
 AG_CONST kMaxMaterials = 64;
+AG_CONST kMaxLights = 16;
 
 // Descriptor set 0 of the reprojection-accumulate stage.
 AG_CONST kAcBindingFrame = 0;        // uniform FrameUniforms
@@ -85,6 +100,7 @@ AG_CONST kSpecPlaneCount = 1;
 AG_CONST kSpecMaxDepth = 2;
 AG_CONST kSpecSpp = 3;
 AG_CONST kSpecFeatures = 4;  // a mask of kFeature* bits
+AG_CONST kSpecLightCount = 5;
 
 // Features a scene may use. llvmpipe runs both sides of every branch across
 // its SIMD lanes (it never skips a branch no lane takes), so the code of an
@@ -102,6 +118,9 @@ AG_CONST kFeatureAll = 255u;
 // A debug switch, not a scene feature (outside kFeatureAll): raytrace writes
 // NaN and +Inf samples at a fixed pattern of pixels, for the stability tests.
 AG_CONST kFeatureInjectNonFinite = 256u;
+// A setting, not a scene feature: next-event estimation (light sampling with
+// multiple importance sampling) at diffuse vertices; off is the paper's tracer.
+AG_CONST kFeatureLightSampling = 512u;
 
 // Material flags (Material.flags).
 AG_CONST kMatChecker = 1u;   // diffuse albedo is a 3D checkerboard of albedo / albedo2
@@ -137,10 +156,19 @@ struct Material {
   uint pad0;
 };
 
+// A spherical light, for light sampling (it is also one of the spheres).
+struct Light {
+  vec4 center_radius;
+  vec4 radiance_prob;  // rgb emitted radiance, a = probability of choosing it (by power)
+  uint material;       // its emissive material: a shadow ray reaching it hits this material
+  uint pad0, pad1, pad2;
+};
+
 struct SceneUniforms {
   Sphere spheres[kMaxSpheres];
   Plane planes[kMaxPlanes];
   Material materials[kMaxMaterials];
+  Light lights[kMaxLights];
 };
 
 struct FrameUniforms {
@@ -174,10 +202,12 @@ struct FrameUniforms {
 };
 
 #ifdef __cplusplus
+static_assert(sizeof(RaytracePass) == 16);
 static_assert(sizeof(Sphere) == 32);
 static_assert(sizeof(Plane) == 32);
 static_assert(sizeof(Material) == 96);
 static_assert(sizeof(FrameUniforms) == 128 + 16 * 11);
+static_assert(sizeof(Light) == 48);
 static_assert(sizeof(SceneUniforms) <= 16384);
 }  // namespace ag::gpu
 #undef AG_CONST

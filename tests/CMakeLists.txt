@@ -17,6 +17,7 @@ afterglow_test(test_render_analytic)
 afterglow_test(test_accumulate)
 afterglow_test(test_stability)
 afterglow_test(test_specialisation)
+afterglow_test(test_light_sampling)
 # The same analytic renders again under the validation layer with
 # synchronization validation: any message fails the test.
 gtest_discover_tests(test_render_analytic TEST_PREFIX "validation." DISCOVERY_TIMEOUT 60

@@ -129,6 +129,7 @@ TEST(SceneFeatures, ShippedScenes) {
                                          kFeatureEmitter | kFeatureSkyGradient);
   EXPECT_EQ(f("furnace.json"), kFeatureDiffuse);
   EXPECT_EQ(f("diffuse.json"), kFeatureDiffuse | kFeatureEmitter);
+  EXPECT_EQ(f("two-lights.json"), kFeatureDiffuse | kFeatureMetal | kFeatureDielectric | kFeatureEmitter);
   EXPECT_EQ(f("all-features.json"), kFeatureAll);
   EXPECT_EQ(f("furnace-glass.json"), kFeatureDielectric);
 }

@@ -1,6 +1,7 @@
 // The feature-specialised raytrace pipeline against the generic one.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "render_helpers.h"
@@ -49,15 +50,15 @@ TEST(Specialisation, EveryFeatureSceneRendersCorrectly) {
     sum += v;
   }
   EXPECT_GT(sum / img.colour.size(), 0.05) << "lit, not black";
-  // The checker shows: dark and light ground pixels in the bottom rows.
-  int dark = 0, light = 0;
+  // The checker (albedo 0.8 and 0.2) shows along the bottom row of the ground:
+  // its lightest cells at least 2.5 times the radiance of its darkest.
+  float lo = 1e30f, hi = 0.0f;
   for (uint32_t x = 0; x < img.width; ++x) {
-    float g = img.ldr[4 * ((img.height - 2) * img.width + x) + 1];
-    dark += g < 80;
-    light += g > 120;
+    float g = img.colour[4 * ((img.height - 1) * img.width + x) + 1];
+    lo = std::min(lo, g);
+    hi = std::max(hi, g);
   }
-  EXPECT_GT(dark, 5);
-  EXPECT_GT(light, 5);
+  EXPECT_GT(hi, 2.5f * lo) << lo << " " << hi;
 }
 
 }  // namespace

@@ -26,6 +26,8 @@ void add_render_flags(CLI::App* cmd, RenderFlags& f) {
   cmd->add_option("--cut-threshold", f.cut_threshold,
                   "a camera move above this fraction of the focus distance resets history (default 0.5)");
   cmd->add_flag("--generic", f.generic, "use the all-features raytrace pipeline instead of the scene's specialisation");
+  cmd->add_option("--light-sampling", f.light_sampling,
+                  "on: next-event estimation with multiple importance sampling (default); off: the paper's tracer");
   cmd->add_flag("--debug-inject-nonfinite", f.inject_nonfinite,
                 "debug: the raytrace stage writes NaN and Inf samples at a fixed pattern of pixels");
   add_device_flags(cmd, f.device);
@@ -113,6 +115,9 @@ Job make_job(const RenderFlags& f) {
   s.cut_threshold = f.cut_threshold;
   s.generic = f.generic;
   s.inject_nonfinite = f.inject_nonfinite;
+  if (f.light_sampling != "on" && f.light_sampling != "off")
+    throw InputError("--light-sampling: expected on or off, got \"" + f.light_sampling + "\"");
+  s.light_sampling = f.light_sampling == "on";
   return job;
 }
 

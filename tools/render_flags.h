@@ -26,6 +26,7 @@ struct RenderFlags {
   float cut_threshold = 0.5f;
   bool generic = false;
   bool inject_nonfinite = false;
+  std::string light_sampling = "on";
   DeviceFlags device;
 };
 

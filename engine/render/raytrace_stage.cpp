@@ -1,9 +1,11 @@
 #include "render/raytrace_stage.h"
 
+#include <algorithm>
 #include <cstring>
 
 #include "scene/features.h"
 #include "shared.h"
+#include "vk/barrier.h"
 #include "vk/check.h"
 #include "vk/context.h"
 
@@ -42,6 +44,21 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
     block->planes[i] = {glm::vec4(pl.normal, pl.offset), pl.material, 0, 0, 0};
   }
   for (size_t i = 0; i < scene.materials.size(); ++i) block->materials[i] = to_gpu(scene.materials[i]);
+  // Lights for light sampling, chosen with probability proportional to their
+  // power (luminance of the radiance times the sphere's area).
+  uint32_t lights = 0;
+  double total = 0;
+  for (const auto& sp : scene.spheres) {
+    const Material& m = scene.materials[sp.material];
+    if (!m.emissive || lights == gpu::kMaxLights) continue;
+    double power = (0.2126 * m.emission.r + 0.7152 * m.emission.g + 0.0722 * m.emission.b) * sp.radius * sp.radius;
+    block->lights[lights] = {glm::vec4(sp.center, sp.radius), glm::vec4(m.emission, float(power)), sp.material, 0, 0, 0};
+    total += power;
+    ++lights;
+  }
+  for (uint32_t i = 0; i < lights; ++i)
+    block->lights[i].radiance_prob.a = total > 0 ? float(block->lights[i].radiance_prob.a / total) : 1.0f / lights;
+  st.light_count = lights;
 
   const std::vector<VkDescriptorType> bindings = {
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kRtBindingFrame
@@ -49,15 +66,27 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kRtBindingColour
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kRtBindingDistance
   };
+  // Equal passes: the largest divisor of spp within the loop budget.
+  const uint32_t max_per_pass = std::max(1u, gpu::kLoopBudgetPerPass / (s.max_depth + 1));
+  st.samples_per_pass = 1;
+  for (uint32_t d = std::min(s.spp, max_per_pass); d >= 1; --d)
+    if (s.spp % d == 0) {
+      st.samples_per_pass = d;
+      break;
+    }
+  st.passes = s.spp / st.samples_per_pass;
   const std::vector<vk::SpecConstant> spec = {
       {gpu::kSpecSphereCount, uint32_t(scene.spheres.size())},
       {gpu::kSpecPlaneCount, uint32_t(scene.planes.size())},
       {gpu::kSpecMaxDepth, s.max_depth},
-      {gpu::kSpecSpp, s.spp},
+      {gpu::kSpecSpp, st.samples_per_pass},
       {gpu::kSpecFeatures, (s.generic ? gpu::kFeatureAll : scene_features(scene)) |
-                               (s.inject_nonfinite ? gpu::kFeatureInjectNonFinite : 0u)},
+                               (s.inject_nonfinite ? gpu::kFeatureInjectNonFinite : 0u) |
+                               (s.light_sampling ? gpu::kFeatureLightSampling : 0u)},
+      {gpu::kSpecLightCount, st.light_count},
   };
-  st.pipeline = vk::create_compute_pipeline(ctx, "raytrace.comp.spv", bindings, spec);
+  st.pipeline = vk::create_compute_pipeline(ctx, "raytrace.comp.spv", bindings, spec, VK_NULL_HANDLE,
+                                            sizeof(gpu::RaytracePass));
 
   st.sets = vk::allocate_sets(ctx, pool, st.pipeline.set_layout, uint32_t(frame_uniforms.size()));
   for (size_t i = 0; i < st.sets.size(); ++i) {
@@ -73,9 +102,25 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
   return st;
 }
 
-void record_raytrace(VkCommandBuffer cmd, const RaytraceStage& st, uint32_t slot, uint32_t width,
-                     uint32_t height) {
-  vk::dispatch_2d(cmd, st.pipeline, st.sets[slot], width, height, gpu::kTileX, gpu::kTileY);
+void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const RaytraceStage& st, uint32_t slot,
+                     const vk::Image& colour, uint32_t width, uint32_t height) {
+  for (uint32_t p = 0; p < st.passes; ++p) {
+    if (p > 0) {
+      // This pass reads the mean the previous one wrote, and overwrites it.
+      vk::ImageBarrier b{colour.image,
+                         VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT,
+                         VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
+                         VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT,
+                         VK_ACCESS_2_SHADER_STORAGE_READ_BIT | VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
+                         VK_IMAGE_LAYOUT_GENERAL,
+                         VK_IMAGE_LAYOUT_GENERAL};
+      vk::image_barrier(ctx, cmd, b);
+    }
+    gpu::RaytracePass pc{p * st.samples_per_pass, p, 0, 0};
+    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, st.pipeline.pipeline);
+    vkCmdPushConstants(cmd, st.pipeline.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(pc), &pc);
+    vk::dispatch_2d(cmd, st.pipeline, st.sets[slot], width, height, gpu::kTileX, gpu::kTileY);
+  }
 }
 
 void destroy(const vk::Context& ctx, RaytraceStage& st) {

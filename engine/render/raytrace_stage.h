@@ -16,14 +16,19 @@ namespace ag {
 struct RaytraceStage {
   vk::ComputePipeline pipeline;
   vk::Buffer scene;                       // SceneUniforms, written once
+  uint32_t light_count = 0;
+  // The frame's spp as passes of equal size (shared.h kLoopBudgetPerPass).
+  uint32_t samples_per_pass = 1, passes = 1;
   std::vector<VkDescriptorSet> sets;      // one per frame slot
 };
 
 RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, const RenderSettings& s,
                                     VkDescriptorPool pool, const std::vector<VkBuffer>& frame_uniforms,
                                     const vk::Image& colour, const vk::Image& distance);
-void record_raytrace(VkCommandBuffer cmd, const RaytraceStage& st, uint32_t slot, uint32_t width,
-                     uint32_t height);
+// Records every pass, with the barrier between passes (each blends into the
+// colour the previous one wrote).
+void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const RaytraceStage& st, uint32_t slot,
+                     const vk::Image& colour, uint32_t width, uint32_t height);
 void destroy(const vk::Context& ctx, RaytraceStage& st);
 
 }  // namespace ag

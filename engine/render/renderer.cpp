@@ -245,7 +245,7 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
   vk::ImageBarrier before_raytrace[] = {before_write(colour_), before_write(distance_)};
   vk::image_barriers(ctx_, cmd, before_raytrace, 2);
   vk::begin_stage(ctx_, cmd, slot.timer, kStageRaytrace);
-  record_raytrace(cmd, raytrace_, slot_index, w, h);
+  record_raytrace(ctx_, cmd, raytrace_, slot_index, colour_, w, h);
   vk::end_stage(ctx_, cmd, slot.timer, kStageRaytrace);
   slot.recorded[kStageRaytrace] = true;
 

@@ -23,6 +23,7 @@ struct RenderSettings {
   float cut_threshold = 0.5f;    // a move of more than this times the focus distance resets history
   bool debug_outputs = false;    // keep the reprojected history for the frame dump
   bool inject_nonfinite = false; // debug: raytrace writes NaN / Inf at a pattern of pixels
+  bool light_sampling = true;    // next-event estimation with MIS; false: the paper's tracer
 };
 
 enum Stage : uint32_t { kStageRaytrace = 0, kStageAccumulate = 1, kStageTonemap = 2, kStageCount = 3 };

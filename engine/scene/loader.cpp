@@ -299,6 +299,8 @@ Scene parse_scene(const std::string& text, const std::string& path) {
   if (s.spheres.size() > gpu::kMaxSpheres)
     r.fail("objects", "at most " + std::to_string(gpu::kMaxSpheres) + " spheres, lights included");
   if (s.planes.size() > gpu::kMaxPlanes) r.fail("objects", "at most " + std::to_string(gpu::kMaxPlanes) + " planes");
+  size_t lights = root.contains("lights") ? root["lights"].size() : 0;
+  if (lights > gpu::kMaxLights) r.fail("lights", "at most " + std::to_string(gpu::kMaxLights) + " lights");
   if (s.materials.size() > gpu::kMaxMaterials)
     r.fail("materials", "at most " + std::to_string(gpu::kMaxMaterials) + " materials, one per light included");
 

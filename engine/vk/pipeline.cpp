@@ -37,7 +37,8 @@ std::vector<uint32_t> load_spirv(const std::string& name) {
 
 ComputePipeline create_compute_pipeline(const Context& ctx, const std::string& spirv_name,
                                         const std::vector<VkDescriptorType>& bindings,
-                                        const std::vector<SpecConstant>& spec, VkPipelineCache cache) {
+                                        const std::vector<SpecConstant>& spec, VkPipelineCache cache,
+                                        uint32_t push_constant_bytes) {
   ComputePipeline p;
   std::vector<VkDescriptorSetLayoutBinding> layout_bindings;
   for (uint32_t i = 0; i < bindings.size(); ++i)
@@ -50,6 +51,9 @@ ComputePipeline create_compute_pipeline(const Context& ctx, const std::string& s
   VkPipelineLayoutCreateInfo layout_info{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
   layout_info.setLayoutCount = 1;
   layout_info.pSetLayouts = &p.set_layout;
+  VkPushConstantRange range{VK_SHADER_STAGE_COMPUTE_BIT, 0, push_constant_bytes};
+  layout_info.pushConstantRangeCount = push_constant_bytes ? 1 : 0;
+  layout_info.pPushConstantRanges = &range;
   VK_CHECK(vkCreatePipelineLayout(ctx.device, &layout_info, nullptr, &p.layout));
 
   auto code = load_spirv(spirv_name);

@@ -30,10 +30,11 @@ struct ComputePipeline {
 
 // bindings: descriptor types in binding order 0..n-1, all visible to compute.
 // cache: VK_NULL_HANDLE = the context's on-disk pipeline cache.
+// push_constant_bytes: the size of a compute push-constant block, 0 for none.
 ComputePipeline create_compute_pipeline(const Context& ctx, const std::string& spirv_name,
                                         const std::vector<VkDescriptorType>& bindings,
                                         const std::vector<SpecConstant>& spec,
-                                        VkPipelineCache cache = VK_NULL_HANDLE);
+                                        VkPipelineCache cache = VK_NULL_HANDLE, uint32_t push_constant_bytes = 0);
 void destroy(const Context& ctx, ComputePipeline& p);
 
 // One write of a descriptor set: a buffer or a storage image (GENERAL layout).
