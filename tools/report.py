@@ -193,13 +193,14 @@ class Engine:
             json.dump({"format": "afterglow-camera-path", "version": 1, "frames": [frame]}, f)
         return path
 
-    def reference(self, scene_path, pose, size, spp, max_depth, seed):
+    def reference(self, scene_path, pose, size, spp, max_depth, seed, lights="off"):
         """A converged image of one pose, cached under a key of everything that shapes it."""
         with open(scene_path, "rb") as f:
             scene_bytes = f.read()
         key_src = json.dumps({"scene": hashlib.sha256(scene_bytes).hexdigest(),
                               "pose": {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in pose.items()},
-                              "size": size, "spp": spp, "max_depth": max_depth, "seed": seed}, sort_keys=True)
+                              "size": size, "spp": spp, "max_depth": max_depth, "seed": seed,
+                              **({} if lights == "off" else {"light_sampling": lights})}, sort_keys=True)
         key = hashlib.sha256(key_src.encode()).hexdigest()[:24]
         path = os.path.join(self.cache, key + ".exr")
         if os.path.exists(path):
@@ -208,19 +209,20 @@ class Engine:
         t0 = time.time()
         cam = self.pose_file(pose, "ref-pose.json")
         self.run(["render", scene_path, "--camera-path", cam, "--size", size, "--spp", str(spp),
-                  "--max-depth", str(max_depth), "--seed", str(seed), "--accumulate", "none", "--out", path])
+                  "--max-depth", str(max_depth), "--seed", str(seed), "--accumulate", "none",
+                  "--light-sampling", lights, "--out", path])
         self.reference_seconds += time.time() - t0
         self.references_rendered += 1
         return read_exr(path)[0]
 
-    def sequence(self, scene_path, path, frames, size, spp, mode, alpha, seed):
+    def sequence(self, scene_path, path, frames, size, spp, mode, alpha, seed, lights="on"):
         out = os.path.join(self.work, "seq")
         os.makedirs(out, exist_ok=True)
         for f in os.listdir(out):
             os.remove(os.path.join(out, f))
         log = os.path.join(self.work, "frames.json")
         args = ["render", scene_path, "--camera-path", path, "--frames", str(frames), "--size", size,
-                "--spp", str(spp), "--accumulate", mode, "--seed", str(seed), "--layers",
+                "--spp", str(spp), "--accumulate", mode, "--seed", str(seed), "--layers", "--light-sampling", lights,
                 "--frame-log", log, "--out", os.path.join(out, "f_%04d.exr")]
         if mode != "none":
             args += ["--alpha", alpha]
@@ -261,11 +263,12 @@ def run_report(a):
             classes = [first_hit_classes(scene, poses[min(i, distinct - 1)], w, h) for i in range(distinct)]
             print("%s %s: references ready (%d rendered so far, %.0f s)" % (
                 scene_name, path, engine.references_rendered, engine.reference_seconds), flush=True)
-            for spp in a.spp:
-                for mode in a.modes:
-                    for alpha in (a.alphas if mode != "none" else ["-"]):
+            for lights, spp, mode, alpha in [(l, s, m, al) for l in a.lights for s in a.spp for m in a.modes
+                                             for al in (a.alphas if m != "none" else ["-"])]:
+                if True:
+                    if True:
                         images, ms, device, _ = engine.sequence(scene_path, path, a.frames, a.size, spp, mode,
-                                                                alpha, 1)
+                                                                alpha, 1, lights)
                         for i, (rgb, mask, count) in enumerate(images):
                             ref = refs[min(i, distinct - 1)]
                             cls = classes[min(i, distinct - 1)]
@@ -275,7 +278,8 @@ def run_report(a):
                             rel_s, _ = metrics(rgb, ref, cls == 2)
                             rel_r, _ = metrics(rgb, ref, rejected) if rejected is not None else (float("nan"), 0)
                             rows.append({
-                                "scene": scene_name, "path": path, "spp": spp, "accumulate": mode, "alpha": alpha,
+                                "scene": scene_name, "path": path, "light_sampling": lights, "spp": spp,
+                                "accumulate": mode, "alpha": alpha,
                                 "frame": i, "gpu_ms": ms[i], "relmse": rel_all, "rmse": rmse_all,
                                 "psnr": psnr(rgb, ref), "flip": flip_error(rgb, ref) if a.flip else float("nan"),
                                 "relmse_diffuse": rel_d, "relmse_specular": rel_s, "relmse_rejected": rel_r,
@@ -283,15 +287,15 @@ def run_report(a):
                             })
                             # Recovery of disoccluded pixels: error against the age of their history.
                             if (mode == "reproject" and alpha == a.alphas[-1] and spp == 1 and count is not None
-                                    and i > 0 and path != "static"):
+                                    and i > 0 and path != "static" and lights == a.lights[0]):
                                 rel = ((rgb - ref) ** 2 / (ref * ref + 0.01)).mean(-1)
                                 rec = recovery.setdefault((scene_name, path), {})
                                 for age in range(1, a.frames + 1):
                                     sel = count == age
                                     if sel.sum() >= 20:  # enough pixels for a mean
                                         rec.setdefault(age, []).append(float(rel[sel].mean()))
-                        print("  %s %s spp %d %s alpha %s: relMSE (last frame) %.4g, %.2f ms/frame" % (
-                            scene_name, path, spp, mode, alpha, rows[-1]["relmse"], np.median(ms)), flush=True)
+                        print("  %s %s light sampling %s spp %d %s alpha %s: relMSE (last frame) %.4g, %.2f ms/frame" % (
+                            scene_name, path, lights, spp, mode, alpha, rows[-1]["relmse"], np.median(ms)), flush=True)
     total = time.time() - t_start
     write_outputs(a, rows, recovery, device, total, engine)
 
@@ -314,11 +318,12 @@ def write_outputs(a, rows, recovery, device, total, engine):
     tail = a.frames // 2
     configs = {}
     for r in rows:
-        configs.setdefault((r["scene"], r["path"], r["spp"], r["accumulate"], r["alpha"]), []).append(r)
+        configs.setdefault((r["scene"], r["path"], r["light_sampling"], r["spp"], r["accumulate"], r["alpha"]),
+                           []).append(r)
     summary = []
-    for (scene, path, spp, mode, alpha), rs in configs.items():
+    for (scene, path, lights, spp, mode, alpha), rs in configs.items():
         summary.append({
-            "scene": scene, "path": path, "spp": spp, "accumulate": mode, "alpha": alpha,
+            "scene": scene, "path": path, "light_sampling": lights, "spp": spp, "accumulate": mode, "alpha": alpha,
             "ms": float(np.median([r["gpu_ms"] for r in rs])),
             "relmse": mean_over(rs, "relmse", tail), "psnr": mean_over(rs, "psnr", tail),
             "flip": mean_over(rs, "flip", tail),
@@ -356,8 +361,9 @@ def make_plots(a, rows, summary, recovery):
             for s in summary:
                 if s["scene"] != scene or s["path"] != path:
                     continue
+                hollow = s["light_sampling"] == "off" and len(a.lights) > 1
                 ax.loglog(s["ms"], s["relmse"], markers.get(s["alpha"], "o"), color=colours[s["accumulate"]],
-                          alpha=0.85)
+                          mfc="none" if hollow else colours[s["accumulate"]], alpha=0.85)
                 ax.annotate(str(s["spp"]), (s["ms"], s["relmse"]), fontsize=6, xytext=(2, 2),
                             textcoords="offset points")
             ax.set_title("%s, %s" % (scene, path), fontsize=9)
@@ -367,8 +373,11 @@ def make_plots(a, rows, summary, recovery):
         handles = [plt.Line2D([], [], color=c, marker="o", ls="", label=m) for m, c in colours.items()]
         handles += [plt.Line2D([], [], color="k", marker=mk, ls="", label="alpha " + al) for al, mk in markers.items()
                     if al != "-"]
+        if len(a.lights) > 1:
+            handles.append(plt.Line2D([], [], color="k", marker="o", mfc="none", ls="", label="no light sampling"))
         fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8)
-        fig.suptitle("Error against run time (%s, %s, numbers are spp)" % (a.size, a.device_note), fontsize=9)
+        fig.suptitle("Error against run time (%s, %s, numbers are spp; filled: light sampling)" % (
+            a.size, a.device_note), fontsize=9)
         fig.tight_layout(rect=(0, 0.08, 1, 0.95))
         name = "error-vs-time-%s.png" % scene
         fig.savefig(os.path.join(a.out, name), dpi=110)
@@ -380,12 +389,12 @@ def make_plots(a, rows, summary, recovery):
             for mode in a.modes:
                 for alpha in ([a.alphas[0], a.alphas[-1]] if mode != "none" else ["-"]):
                     rs = [r for r in rows if r["scene"] == scene and r["path"] == path and r["spp"] == a.spp[0]
-                          and r["accumulate"] == mode and r["alpha"] == alpha]
+                          and r["accumulate"] == mode and r["alpha"] == alpha and r["light_sampling"] == a.lights[-1]]
                     if rs:
                         ax.semilogy([r["frame"] for r in rs], [r["relmse"] for r in rs],
                                     color=colours[mode], ls="-" if alpha in ("-", a.alphas[0]) else "--",
                                     label="%s %s" % (mode, "" if alpha == "-" else "alpha " + alpha))
-            ax.set_title("%s, %s, %d spp" % (scene, path, a.spp[0]), fontsize=9)
+            ax.set_title("%s, %s, %d spp, light sampling %s" % (scene, path, a.spp[0], a.lights[-1]), fontsize=9)
             ax.set_xlabel("frame")
             ax.set_ylabel("relMSE")
             ax.grid(True, which="both", alpha=0.3)
@@ -419,6 +428,8 @@ def fmt(x, digits=3):
 
 def write_markdown(a, summary, recovery, device, total, engine, figures):
     def find(**kw):
+        # The paper's comparisons are made with its own tracer (no light sampling) where it was run.
+        kw.setdefault("light_sampling", "off" if "off" in a.lights else a.lights[0])
         for s in summary:
             if all(s[k] == v for k, v in kw.items()):
                 return s
@@ -446,13 +457,14 @@ def write_markdown(a, summary, recovery, device, total, engine, figures):
                 L.append("![%s](%s/%s)\n" % (title, rel_dir, figures[key]))
         for path in a.paths:
             L.append("\n### %s, camera path `%s`\n" % (scene, path))
-            L.append("| spp | accumulate | alpha | GPU ms/frame | relMSE | PSNR dB | FLIP | relMSE diffuse | "
-                     "relMSE specular/refractive | relMSE rejected | rejected % |")
-            L.append("|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+            L.append("| light sampling | spp | accumulate | alpha | GPU ms/frame | relMSE | PSNR dB | FLIP | "
+                     "relMSE diffuse | relMSE specular/refractive | relMSE rejected | rejected % |")
+            L.append("|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
             for s in summary:
                 if s["scene"] == scene and s["path"] == path:
-                    L.append("| %d | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
-                        s["spp"], s["accumulate"], s["alpha"], fmt(s["ms"]), fmt(s["relmse"]), fmt(s["psnr"]),
+                    L.append("| %s | %d | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
+                        s["light_sampling"], s["spp"], s["accumulate"], s["alpha"], fmt(s["ms"]), fmt(s["relmse"]),
+                        fmt(s["psnr"]),
                         fmt(s["flip"]), fmt(s["diffuse"]), fmt(s["specular"]), fmt(s["rejected"]),
                         fmt(100 * s["rejected_fraction"], 2) if not math.isnan(s["rejected_fraction"]) else "-"))
         # Answers, computed from the table.
@@ -520,6 +532,31 @@ def write_markdown(a, summary, recovery, device, total, engine, figures):
                     "- **%s, recovery after disocclusion under `%s`**: the few rejected pixels (relMSE %s on their "
                     "first frame) are no noisier than those with %d frames of history (%s): too few to measure a "
                     "recovery." % (scene, path, fmt(first), ages[-1], fmt(steady)))
+        if "on" in a.lights and "off" in a.lights:
+            for path in a.paths:
+                for mode, alpha in (("none", "-"), ("reproject", a.alphas[-1])):
+                    def curve(lights):
+                        pts = sorted((x["ms"], x["relmse"]) for x in summary if x["scene"] == scene and
+                                     x["path"] == path and x["accumulate"] == mode and x["alpha"] == alpha and
+                                     x["light_sampling"] == lights)
+                        return pts
+                    on, off = curve("on"), curve("off")
+                    if len(on) < 2 or len(off) < 2:
+                        continue
+                    # Error at equal time: the paper tracer's error interpolated (log-log, along spp) at the
+                    # time light sampling takes for 1 spp.
+                    t = on[0][0]
+                    lx = np.log([p[0] for p in off])
+                    ly = np.log([p[1] for p in off])
+                    k = int(np.clip(np.searchsorted(lx, math.log(t)), 1, len(lx) - 1))
+                    slope = (ly[k] - ly[k - 1]) / (lx[k] - lx[k - 1])
+                    off_at_t = math.exp(ly[k - 1] + slope * (math.log(t) - lx[k - 1]))
+                    answers.append(
+                        "- **%s, light sampling under `%s`** (%s%s, figure `error-vs-time-%s.png`): at %s ms per "
+                        "frame (1 spp with light sampling) the error is %s with light sampling and %s without "
+                        "(interpolated along spp): **%.1f times lower at equal time**." % (
+                            scene, path, mode, "" if mode == "none" else " alpha " + alpha, scene, fmt(t),
+                            fmt(on[0][1]), fmt(off_at_t), off_at_t / on[0][1]))
     if "recovery" in figures:
         L.append("\n## Recovery of disoccluded pixels\n")
         L.append("![Recovery](%s/%s)\n" % (rel_dir, figures["recovery"]))
@@ -549,12 +586,13 @@ def main():
     if a.quick:
         a.size, a.frames, a.ref_spp = a.size or "64x36", a.frames or 8, a.ref_spp or 512
         a.scenes, a.paths = ["paper"], ["static", "orbit:2"]
-        a.spp, a.modes, a.alphas = [1, 4], ["none", "reproject"], ["auto"]
+        a.spp, a.modes, a.alphas, a.lights = [1, 4], ["none", "reproject"], ["auto"], ["on"]
         a.out = a.out or os.path.join(ROOT, "out", "report-quick")
     else:
         a.size, a.frames, a.ref_spp = a.size or "320x180", a.frames or 16, a.ref_spp or 4096
         a.scenes, a.paths = ["paper", "glass-checker"], ["static", "orbit:1", "pan:1", "dolly:0.05"]
         a.spp, a.modes, a.alphas = [1, 2, 4, 8, 16], ["none", "plain", "reproject"], ["0.1", "0.2", "auto"]
+        a.lights = ["on", "off"]  # light sampling, and the paper's tracer
         a.out = a.out or os.path.join(ROOT, "docs", "results")
         a.docs = a.docs or os.path.join(ROOT, "docs", "results.md")
     a.device_note = "lavapipe" if not a.quick else "quick"
@@ -571,6 +609,7 @@ def replot(a):
     rows = []
     with open(os.path.join(a.out, "results.csv")) as f:
         for r in csv.DictReader(f):
+            r.setdefault("light_sampling", "off")
             for k in ("spp", "frame"):
                 r[k] = int(r[k])
             for k in ("gpu_ms", "relmse", "rmse", "psnr", "flip", "relmse_diffuse", "relmse_specular",
