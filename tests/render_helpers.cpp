@@ -63,6 +63,19 @@ void render_sequence(const Scene& scene, const RenderSettings& settings, const C
   EXPECT_EQ(context().validation_messages(), 0u) << "validation messages were logged (see stderr)";
 }
 
+RenderSettings make_settings(uint32_t w, uint32_t h, uint32_t spp, uint32_t max_depth, uint32_t accumulate,
+                             float alpha) {
+  RenderSettings s;
+  s.width = w;
+  s.height = h;
+  s.spp = spp;
+  s.max_depth = max_depth;
+  s.accumulate = accumulate;
+  s.alpha = alpha;
+  s.tonemap = false;
+  return s;
+}
+
 FrameImages reference(const Scene& scene, RenderSettings s, const CameraPose& pose, uint32_t spp) {
   s.spp = spp;
   s.accumulate = 0;

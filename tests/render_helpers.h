@@ -40,6 +40,10 @@ void render_sequence(const Scene& scene, const RenderSettings& settings, const C
                      const std::vector<uint32_t>& read,
                      const std::function<void(uint32_t, const FrameImages&)>& on_frame);
 
+// Settings for the tests: no PNG (tonemap off) unless a test turns it on.
+RenderSettings make_settings(uint32_t w, uint32_t h, uint32_t spp, uint32_t max_depth, uint32_t accumulate = 0,
+                             float alpha = 0.1f);
+
 // A converged image of one pose (raw colour, spp samples), for references.
 FrameImages reference(const Scene& scene, RenderSettings settings, const CameraPose& pose, uint32_t spp);
 

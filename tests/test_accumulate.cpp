@@ -35,17 +35,7 @@ const char* kWallScene = R"({
   "sky": {"type": "constant", "radiance": [1, 1, 1]}
 })";
 
-RenderSettings settings(uint32_t w, uint32_t h, uint32_t mode, float alpha) {
-  RenderSettings s;
-  s.width = w;
-  s.height = h;
-  s.spp = 1;
-  s.max_depth = 8;
-  s.accumulate = mode;
-  s.alpha = alpha;
-  s.tonemap = false;
-  return s;
-}
+RenderSettings settings(uint32_t w, uint32_t h, uint32_t mode, float alpha) { return make_settings(w, h, 1, 8, mode, alpha); }
 
 double rejected_fraction(const FrameImages& img) {
   size_t n = 0;

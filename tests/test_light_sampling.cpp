@@ -10,14 +10,9 @@ namespace ag::test {
 namespace {
 
 FrameImages converged(const Scene& scene, uint32_t w, uint32_t h, uint32_t spp, bool light_sampling) {
-  RenderSettings s;
-  s.width = w;
-  s.height = h;
-  s.spp = spp;
-  s.max_depth = 8;
+  RenderSettings s = make_settings(w, h, spp, 8);
   s.seed = 11;
   s.light_sampling = light_sampling;
-  s.tonemap = false;
   Renderer r(context(), scene, s);
   r.submit_frame(pose_from(scene.camera), 0, true);
   r.finish();

@@ -64,21 +64,8 @@ TEST(LambertianPlane, GradientSkyChecksCosineSampling) {
   EXPECT_NEAR(mean_channel(r.images, 0, 0, 0, 64, 64), 2.0 / 3.0, 0.003);
 }
 
-// A sphere light of radius r straight above a point of a plane at distance d
-// gives irradiance E = pi L (r/d)^2; the plane reflects rho/pi of it. Checks
-// the light's solid angle and the emission accounting.
-TEST(SphereLight, IrradianceBelowMatchesAnalytic) {
-  const std::string json = R"({
-    "camera": {"position": [0, 0.5, 0], "look_at": [0, 0, 0], "up": [0, 0, -1], "vfov": 2},
-    "materials": {"ground": {"diffuse": {"albedo": [0.8, 0.8, 0.8]}}},
-    "objects": [{"type": "plane", "normal": [0, 1, 0], "offset": 0, "material": "ground"}],
-    "lights": [{"type": "sphere", "center": [0, 2, 0], "radius": 0.5, "radiance": [4, 4, 4]}],
-    "sky": {"type": "constant", "radiance": [0, 0, 0]}
-  })";
-  auto r = render_json(json, 32, 32, 256, 2);
-  const double expected = 0.8 * 4.0 * (0.5 / 2.0) * (0.5 / 2.0);  // rho * L * (r/d)^2
-  EXPECT_NEAR(mean_channel(r.images, 0, 0, 0, 32, 32) / expected, 1.0, 0.01);
-}
+// The irradiance of a sphere light on a plane: test_light_sampling.cpp, with
+// light sampling on and off.
 
 // Through the centre of a sphere of ior 1 the ray goes straight: sky * alpha^(2r).
 TEST(Absorption, BeerLawThroughSphereCentre) {

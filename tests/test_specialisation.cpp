@@ -13,11 +13,7 @@ namespace {
 
 FrameImages render_scene(const std::string& name, bool generic) {
   Scene scene = load_scene(std::string(AFTERGLOW_SOURCE_DIR "/scenes/") + name);
-  RenderSettings s;
-  s.width = 96;
-  s.height = 54;
-  s.spp = 4;
-  s.max_depth = 8;
+  RenderSettings s = make_settings(96, 54, 4, 8);
   s.seed = 3;
   s.generic = generic;
   s.tonemap = true;

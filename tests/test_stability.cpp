@@ -129,15 +129,7 @@ RenderSettings small(uint32_t w, uint32_t h, uint32_t spp, uint32_t depth, uint3
 
 RenderSettings small(uint32_t w, uint32_t h, uint32_t spp, uint32_t depth, uint32_t mode = gpu::kAccumNone,
                      float alpha = 0.1f) {
-  RenderSettings s;
-  s.width = w;
-  s.height = h;
-  s.spp = spp;
-  s.max_depth = depth;
-  s.accumulate = mode;
-  s.alpha = alpha;
-  s.tonemap = false;
-  return s;
+  return make_settings(w, h, spp, depth, mode, alpha);
 }
 
 FrameImages render_once(const Scene& scene, const RenderSettings& s, uint32_t frames = 1) {

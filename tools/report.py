@@ -265,37 +265,35 @@ def run_report(a):
                 scene_name, path, engine.references_rendered, engine.reference_seconds), flush=True)
             for lights, spp, mode, alpha in [(l, s, m, al) for l in a.lights for s in a.spp for m in a.modes
                                              for al in (a.alphas if m != "none" else ["-"])]:
-                if True:
-                    if True:
-                        images, ms, device, _ = engine.sequence(scene_path, path, a.frames, a.size, spp, mode,
-                                                                alpha, 1, lights)
-                        for i, (rgb, mask, count) in enumerate(images):
-                            ref = refs[min(i, distinct - 1)]
-                            cls = classes[min(i, distinct - 1)]
-                            rejected = (mask < 0.5) if mask is not None else None
-                            rel_all, rmse_all = metrics(rgb, ref, None)
-                            rel_d, _ = metrics(rgb, ref, cls == 1)
-                            rel_s, _ = metrics(rgb, ref, cls == 2)
-                            rel_r, _ = metrics(rgb, ref, rejected) if rejected is not None else (float("nan"), 0)
-                            rows.append({
-                                "scene": scene_name, "path": path, "light_sampling": lights, "spp": spp,
-                                "accumulate": mode, "alpha": alpha,
-                                "frame": i, "gpu_ms": ms[i], "relmse": rel_all, "rmse": rmse_all,
-                                "psnr": psnr(rgb, ref), "flip": flip_error(rgb, ref) if a.flip else float("nan"),
-                                "relmse_diffuse": rel_d, "relmse_specular": rel_s, "relmse_rejected": rel_r,
-                                "rejected_fraction": float(rejected.mean()) if rejected is not None else float("nan"),
-                            })
-                            # Recovery of disoccluded pixels: error against the age of their history.
-                            if (mode == "reproject" and alpha == a.alphas[-1] and spp == 1 and count is not None
-                                    and i > 0 and path != "static" and lights == a.lights[0]):
-                                rel = ((rgb - ref) ** 2 / (ref * ref + 0.01)).mean(-1)
-                                rec = recovery.setdefault((scene_name, path), {})
-                                for age in range(1, a.frames + 1):
-                                    sel = count == age
-                                    if sel.sum() >= 20:  # enough pixels for a mean
-                                        rec.setdefault(age, []).append(float(rel[sel].mean()))
-                        print("  %s %s light sampling %s spp %d %s alpha %s: relMSE (last frame) %.4g, %.2f ms/frame" % (
-                            scene_name, path, lights, spp, mode, alpha, rows[-1]["relmse"], np.median(ms)), flush=True)
+                images, ms, device, _ = engine.sequence(scene_path, path, a.frames, a.size, spp, mode,
+                                                        alpha, 1, lights)
+                for i, (rgb, mask, count) in enumerate(images):
+                    ref = refs[min(i, distinct - 1)]
+                    cls = classes[min(i, distinct - 1)]
+                    rejected = (mask < 0.5) if mask is not None else None
+                    rel_all, rmse_all = metrics(rgb, ref, None)
+                    rel_d, _ = metrics(rgb, ref, cls == 1)
+                    rel_s, _ = metrics(rgb, ref, cls == 2)
+                    rel_r, _ = metrics(rgb, ref, rejected) if rejected is not None else (float("nan"), 0)
+                    rows.append({
+                        "scene": scene_name, "path": path, "light_sampling": lights, "spp": spp,
+                        "accumulate": mode, "alpha": alpha,
+                        "frame": i, "gpu_ms": ms[i], "relmse": rel_all, "rmse": rmse_all,
+                        "psnr": psnr(rgb, ref), "flip": flip_error(rgb, ref) if a.flip else float("nan"),
+                        "relmse_diffuse": rel_d, "relmse_specular": rel_s, "relmse_rejected": rel_r,
+                        "rejected_fraction": float(rejected.mean()) if rejected is not None else float("nan"),
+                    })
+                    # Recovery of disoccluded pixels: error against the age of their history.
+                    if (mode == "reproject" and alpha == a.alphas[-1] and spp == 1 and count is not None
+                            and i > 0 and path != "static" and lights == a.lights[0]):
+                        rel = ((rgb - ref) ** 2 / (ref * ref + 0.01)).mean(-1)
+                        rec = recovery.setdefault((scene_name, path), {})
+                        for age in range(1, a.frames + 1):
+                            sel = count == age
+                            if sel.sum() >= 20:  # enough pixels for a mean
+                                rec.setdefault(age, []).append(float(rel[sel].mean()))
+                print("  %s %s light sampling %s spp %d %s alpha %s: relMSE (last frame) %.4g, %.2f ms/frame" % (
+                    scene_name, path, lights, spp, mode, alpha, rows[-1]["relmse"], np.median(ms)), flush=True)
     total = time.time() - t_start
     write_outputs(a, rows, recovery, device, total, engine)
 

@@ -4,6 +4,19 @@
 #include "vk/context.h"
 
 namespace ag::vk {
+namespace {
+
+// One allocation per resource: the engine has a few dozen, all long-lived.
+VkDeviceMemory allocate(const Context& ctx, const VkMemoryRequirements& req, VkMemoryPropertyFlags props) {
+  VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+  alloc.allocationSize = req.size;
+  alloc.memoryTypeIndex = ctx.find_memory_type(req.memoryTypeBits, props);
+  VkDeviceMemory memory = VK_NULL_HANDLE;
+  VK_CHECK(vkAllocateMemory(ctx.device, &alloc, nullptr, &memory));
+  return memory;
+}
+
+}  // namespace
 
 Buffer create_host_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage) {
   Buffer b;
@@ -15,11 +28,7 @@ Buffer create_host_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFl
   VK_CHECK(vkCreateBuffer(ctx.device, &info, nullptr, &b.buffer));
   VkMemoryRequirements req;
   vkGetBufferMemoryRequirements(ctx.device, b.buffer, &req);
-  VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
-  alloc.allocationSize = req.size;
-  alloc.memoryTypeIndex = ctx.find_memory_type(
-      req.memoryTypeBits, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
-  VK_CHECK(vkAllocateMemory(ctx.device, &alloc, nullptr, &b.memory));
+  b.memory = allocate(ctx, req, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
   VK_CHECK(vkBindBufferMemory(ctx.device, b.buffer, b.memory, 0));
   VK_CHECK(vkMapMemory(ctx.device, b.memory, 0, VK_WHOLE_SIZE, 0, &b.mapped));
   return b;
@@ -51,10 +60,7 @@ Image create_storage_image(const Context& ctx, uint32_t width, uint32_t height, 
   VK_CHECK(vkCreateImage(ctx.device, &info, nullptr, &img.image));
   VkMemoryRequirements req;
   vkGetImageMemoryRequirements(ctx.device, img.image, &req);
-  VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
-  alloc.allocationSize = req.size;
-  alloc.memoryTypeIndex = ctx.find_memory_type(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
-  VK_CHECK(vkAllocateMemory(ctx.device, &alloc, nullptr, &img.memory));
+  img.memory = allocate(ctx, req, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
   VK_CHECK(vkBindImageMemory(ctx.device, img.image, img.memory, 0));
   VkImageViewCreateInfo view{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
   view.image = img.image;
