@@ -20,12 +20,9 @@ Rendered render_json(const std::string& json, uint32_t width, uint32_t height, u
                      uint32_t seed, uint32_t frames) {
   Rendered r;
   r.scene = parse_scene(json, "test-scene.json");
-  RenderSettings s;
-  s.width = width;
-  s.height = height;
-  s.spp = spp;
-  s.max_depth = max_depth;
+  RenderSettings s = make_settings(width, height, spp, max_depth);
   s.seed = seed;
+  s.tonemap = true;
   Renderer renderer(context(), r.scene, s);
   for (uint32_t f = 0; f < frames; ++f) renderer.submit_frame(pose_from(r.scene.camera), f, f + 1 == frames);
   renderer.finish();
@@ -33,6 +30,14 @@ Rendered render_json(const std::string& json, uint32_t width, uint32_t height, u
   // Under AFTERGLOW_TEST_VALIDATION every render must leave the layer silent.
   EXPECT_EQ(context().validation_messages(), 0u) << "validation messages were logged (see stderr)";
   return r;
+}
+
+FrameImages render_frame(const Scene& scene, const RenderSettings& settings) {
+  Renderer renderer(context(), scene, settings);
+  renderer.submit_frame(pose_from(scene.camera), 0, true);
+  renderer.finish();
+  EXPECT_EQ(context().validation_messages(), 0u) << "validation messages were logged (see stderr)";
+  return renderer.read_back();
 }
 
 double mean_channel(const FrameImages& img, int channel, uint32_t x0, uint32_t y0, uint32_t x1, uint32_t y1) {

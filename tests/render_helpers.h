@@ -40,6 +40,9 @@ void render_sequence(const Scene& scene, const RenderSettings& settings, const C
                      const std::vector<uint32_t>& read,
                      const std::function<void(uint32_t, const FrameImages&)>& on_frame);
 
+// One frame of scene from its camera, read back (validation checked).
+FrameImages render_frame(const Scene& scene, const RenderSettings& settings);
+
 // Settings for the tests: no PNG (tonemap off) unless a test turns it on.
 RenderSettings make_settings(uint32_t w, uint32_t h, uint32_t spp, uint32_t max_depth, uint32_t accumulate = 0,
                              float alpha = 0.1f);

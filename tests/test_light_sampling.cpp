@@ -13,11 +13,7 @@ FrameImages converged(const Scene& scene, uint32_t w, uint32_t h, uint32_t spp, 
   RenderSettings s = make_settings(w, h, spp, 8);
   s.seed = 11;
   s.light_sampling = light_sampling;
-  Renderer r(context(), scene, s);
-  r.submit_frame(pose_from(scene.camera), 0, true);
-  r.finish();
-  EXPECT_EQ(context().validation_messages(), 0u);
-  return r.read_back();
+  return render_frame(scene, s);
 }
 
 // Block means of 8x8 pixels agree within 1 % wherever the image is not black:

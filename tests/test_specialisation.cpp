@@ -17,10 +17,7 @@ FrameImages render_scene(const std::string& name, bool generic) {
   s.seed = 3;
   s.generic = generic;
   s.tonemap = true;
-  Renderer r(context(), scene, s);
-  r.submit_frame(pose_from(scene.camera), 0, true);
-  r.finish();
-  return r.read_back();
+  return render_frame(scene, s);
 }
 
 // Identical bytes: the specialisation removes code whose branches a scene

@@ -289,7 +289,8 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
       copies.push_back({&hist_out, &readback_colour_});
       copies.push_back({&mask_, &readback_mask_});
       copies.push_back({&history_.count[1 - p], &readback_count_});
-      if (dump && settings_.debug_outputs) {
+      readback_dump_ = dump && settings_.debug_outputs;
+      if (readback_dump_) {
         copies.push_back({&debug_colour_, &readback_debug_colour_});
         copies.push_back({&debug_distance_, &readback_debug_distance_});
       }
@@ -428,7 +429,7 @@ FrameImages Renderer::read_back() const {
     for (size_t i = 0; i < n; ++i) out.colour[4 * i + 3] = 1.0f;
     copy_out(readback_mask_, out.mask, n);
     copy_out(readback_count_, out.count, n);
-    if (readback_debug_colour_.mapped) {  // the renderer keeps debug outputs
+    if (readback_dump_) {  // only a dump frame copied them: otherwise they are stale
       copy_out(readback_debug_colour_, out.history, 4 * n);
       copy_out(readback_debug_distance_, out.history_distance, n);
     }

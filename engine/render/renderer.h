@@ -134,6 +134,7 @@ class Renderer {
   FrameStats last_stats_;
   std::vector<FrameStats> finished_;
 
+  bool readback_dump_ = false;  // the last read-back frame also copied the debug images
   uint32_t mode_ = 0;  // this frame's accumulation (<= settings_.accumulate)
   // History state: parity_ is the history image the next frame reads.
   uint32_t parity_ = 0;
