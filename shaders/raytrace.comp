@@ -229,7 +229,9 @@ vec3 trace_path(vec3 o, vec3 d, inout uint rng, out float first_t) {
 }
 
 void main() {
-  uvec2 pix = gl_GlobalInvocationID.xy;
+  // The workgroup's tile row, in the order of RaytracePass.row_stride (a permutation of the rows).
+  uint tile_row = (gl_WorkGroupID.y * pass.row_stride) % gl_NumWorkGroups.y;
+  uvec2 pix = uvec2(gl_GlobalInvocationID.x, tile_row * kTileY + gl_LocalInvocationID.y);
   if (pix.x >= u.width || pix.y >= u.height) return;
   vec2 size = vec2(u.width, u.height);
   uint pixel_index = pix.y * u.width + pix.x;

@@ -34,7 +34,8 @@ AG_CONST kLoopBudgetPerPass = 32768;
 struct RaytracePass {
   uint first_sample;  // index of this pass's first sample
   uint pass;          // 0: write; later passes blend into the running mean
-  uint pad0, pad1;
+  uint row_stride;    // workgroup row r traces tile row (r * row_stride) % rows; 1 = in order
+  uint pad0;
 };
 
 // Descriptor set 0 of the raytrace stage.

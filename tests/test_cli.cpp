@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "io/image_io.h"
+#include "vk/context.h"
 
 namespace fs = std::filesystem;
 
@@ -127,6 +128,39 @@ TEST_F(Cli, DevicesListsLavapipeOrAGpu) {
   Result r = run("devices");
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_FALSE(r.out.empty());
+}
+
+// Lavapipe older than Mesa 25 gets one warning line naming the version and the fix; nothing else does.
+TEST(DriverWarning, OnlyLavapipeBeforeMesa25) {
+  std::string old = ag::vk::outdated_driver_warning(VK_DRIVER_ID_MESA_LLVMPIPE, "Mesa 22.3.6 (LLVM 15.0.6)");
+  EXPECT_NE(old.find("Mesa 22.3.6"), std::string::npos) << old;
+  EXPECT_NE(old.find("2x slower"), std::string::npos) << old;
+  EXPECT_NE(old.find("tools/install-deps.sh"), std::string::npos) << old;
+  EXPECT_EQ(old.find('\n'), std::string::npos) << "one line";
+  EXPECT_EQ(ag::vk::outdated_driver_warning(VK_DRIVER_ID_MESA_LLVMPIPE, "Mesa 25.0.7-2~bpo12+1 (LLVM 15.0.6)"), "");
+  EXPECT_EQ(ag::vk::outdated_driver_warning(VK_DRIVER_ID_MESA_LLVMPIPE, "Mesa 26.1.0"), "");
+  EXPECT_EQ(ag::vk::outdated_driver_warning(VK_DRIVER_ID_NVIDIA_PROPRIETARY, "560.35.03"), "");
+  EXPECT_EQ(ag::vk::outdated_driver_warning(VK_DRIVER_ID_MESA_RADV, "Mesa 22.3.6"), "");
+}
+
+// The warning is given at start-up, on stderr, and the render still succeeds. With
+// AFTERGLOW_TEST_OLD_LAVAPIPE_ICD naming a Mesa 22.3 lavapipe ICD file, that driver is checked too
+// (docs/performance.md says how to unpack one beside Mesa 25).
+TEST_F(Cli, OutdatedLavapipeIsAWarningNotAnError) {
+  std::string scene = write("scene.json", kScene);
+  Result now = run("render " + scene + " --out " + path("o.png"));
+  ASSERT_EQ(now.code, 0) << now.err;
+  Result devices = run("devices");
+  bool mesa25 = devices.out.find("Mesa 2") != std::string::npos &&
+                ag::vk::outdated_driver_warning(VK_DRIVER_ID_MESA_LLVMPIPE, devices.out.substr(devices.out.find("Mesa "))) == "";
+  if (mesa25) EXPECT_EQ(now.err.find("older than Mesa 25"), std::string::npos) << now.err;
+  const char* old_icd = std::getenv("AFTERGLOW_TEST_OLD_LAVAPIPE_ICD");
+  if (!old_icd || !*old_icd) GTEST_SKIP() << "AFTERGLOW_TEST_OLD_LAVAPIPE_ICD not set: the Mesa 22.3 driver was not tried";
+  Result old = run("render " + scene + " --out " + path("old.png"), std::string("VK_ICD_FILENAMES=") + old_icd);
+  EXPECT_EQ(old.code, 0) << old.err;
+  EXPECT_NE(old.err.find("afterglow: warning: lavapipe"), std::string::npos) << old.err;
+  EXPECT_NE(old.err.find("Mesa 22."), std::string::npos) << old.err;
+  EXPECT_EQ(std::count(old.err.begin(), old.err.end(), '\n'), 1) << old.err;
 }
 
 TEST_F(Cli, MalformedJson) {

@@ -410,6 +410,32 @@ TEST(Stability, TenThousandFrameRunIsTheExactMean) {
   EXPECT_LT(worst, 1e-4);
 }
 
+// Mesa 22.3's llvmpipe stops a shader's loops after 65535 iterations per
+// invocation and goes on without a word: a white furnace at 65536 spp in one
+// dispatch (about 3 loop iterations per sample at depth 64) comes out at 1/3.
+// The raytrace stage traces in passes under that budget, so the same render is
+// exact on every driver; Mesa 25 has no limit, so there one pass is exact too.
+TEST(Stability, LoopsFarPast65535IterationsPerInvocationStayExact) {
+  Scene scene = parse_scene(R"({
+    "camera": {"position": [0, 0, 3], "look_at": [0, 0, 0], "vfov": 40},
+    "materials": {"w": {"diffuse": {"albedo": [1, 1, 1]}}},
+    "objects": [{"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "w"}],
+    "sky": {"type": "constant", "radiance": [1, 1, 1]}})", "furnace.json");
+  RenderSettings s = small(4, 4, 65536, 64);  // depth 64: the bounce loop is not unrolled
+  FrameImages passes = render_frame(scene, s);
+  for (size_t i = 0; i < passes.raw.size(); ++i)
+    if (i % 4 != 3) EXPECT_NEAR(passes.raw[i], 1.0f, 1e-4f) << "value " << i;
+  s.samples_per_pass = 65536;
+  FrameImages one = render_frame(scene, s);
+  double mean = 0;
+  for (size_t i = 0; i < one.raw.size(); i += 4) mean += one.raw[i] / (one.raw.size() / 4);
+  std::cout << "[ measured ] 65536 spp in one dispatch on " << context().driver_info << ": furnace mean " << mean
+            << std::endl;
+  // Mesa 25's lavapipe dropped the limiter (22.3: 0.334); GPUs never had one.
+  if (vk::outdated_driver_warning(context().driver_id, context().driver_info).empty())
+    EXPECT_NEAR(mean, 1.0, 1e-4) << "one dispatch of 65536 samples on a driver without a loop limit";
+}
+
 // Case 9: fields of view, a camera far from the origin, a 180-degree turn,
 // and a frame without motion.
 TEST(Stability, ExtremeFieldsOfViewRenderTheAnalyticDisc) {

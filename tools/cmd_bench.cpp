@@ -87,6 +87,9 @@ int run_bench(BenchCommand& c) {
       {"repeat", c.repeat},
       {"features", describe_features(scene_features(job.scene))},
       {"generic", job.settings.generic},
+      {"light_sampling", job.settings.light_sampling},
+      {"tile_order", job.settings.spread_rows ? "spread" : "linear"},
+      {"lp_num_threads", std::getenv("LP_NUM_THREADS") ? std::getenv("LP_NUM_THREADS") : "unset (one per core)"},
       {"configs", nlohmann::json::array()},
   };
   std::printf("device: %s (%s)\nscene: %s  size %ux%u  max depth %u  path %s  frames %u x %u repeats (+%u warm-up)\n",

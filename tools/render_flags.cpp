@@ -28,6 +28,10 @@ void add_render_flags(CLI::App* cmd, RenderFlags& f) {
   cmd->add_flag("--generic", f.generic, "use the all-features raytrace pipeline instead of the scene's specialisation");
   cmd->add_option("--light-sampling", f.light_sampling,
                   "on: next-event estimation with multiple importance sampling (default); off: the paper's tracer");
+  cmd->add_option("--samples-per-pass", f.samples_per_pass,
+                  "raytrace samples per dispatch (default 0: automatic, at most 32768 loop iterations per pixel)");
+  cmd->add_option("--tile-order", f.tile_order,
+                  "spread: raytrace workgroups take the tile rows in a strided order (default); linear: in image order");
   cmd->add_flag("--debug-inject-nonfinite", f.inject_nonfinite,
                 "debug: the raytrace stage writes NaN and Inf samples at a fixed pattern of pixels");
   add_device_flags(cmd, f.device);
@@ -118,6 +122,10 @@ Job make_job(const RenderFlags& f) {
   if (f.light_sampling != "on" && f.light_sampling != "off")
     throw InputError("--light-sampling: expected on or off, got \"" + f.light_sampling + "\"");
   s.light_sampling = f.light_sampling == "on";
+  s.samples_per_pass = f.samples_per_pass;
+  if (f.tile_order != "spread" && f.tile_order != "linear")
+    throw InputError("--tile-order: expected spread or linear, got \"" + f.tile_order + "\"");
+  s.spread_rows = f.tile_order == "spread";
   return job;
 }
 

@@ -27,6 +27,8 @@ struct RenderFlags {
   bool generic = false;
   bool inject_nonfinite = false;
   std::string light_sampling = "on";
+  uint32_t samples_per_pass = 0;
+  std::string tile_order = "spread";
   DeviceFlags device;
 };
 

@@ -19,6 +19,7 @@ struct RaytraceStage {
   uint32_t light_count = 0;
   // The frame's spp as passes of equal size (shared.h kLoopBudgetPerPass).
   uint32_t samples_per_pass = 1, passes = 1;
+  bool spread_rows = true;
   std::vector<VkDescriptorSet> sets;      // one per frame slot
 };
 

@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <thread>
 
 #include "util/error.h"
 #include "vk/check.h"
@@ -14,18 +13,6 @@ namespace ag::vk {
 namespace {
 
 const char* kValidationLayer = "VK_LAYER_KHRONOS_validation";
-
-// llvmpipe (lavapipe) runs compute on LP_NUM_THREADS worker threads, one per
-// core by default. Two threads per core measured about +32 % on a 2-vCPU
-// machine (the threads stall on memory), so that becomes the default unless
-// the user set it. It must be set before the driver is loaded.
-void tune_lavapipe_threads() {
-  if (std::getenv("LP_NUM_THREADS")) return;
-  unsigned n = std::thread::hardware_concurrency();
-  if (n == 0) n = 2;
-  std::string value = std::to_string(2 * n);
-  setenv("LP_NUM_THREADS", value.c_str(), 0);
-}
 
 #ifdef AFTERGLOW_SANITIZE
 // The loader unloads the driver and the layers when the instance goes; their
@@ -48,7 +35,6 @@ bool has_layer(const char* name) {
 
 VkInstance create_instance(bool validation, const VkDebugUtilsMessengerCreateInfoEXT* messenger,
                            const std::vector<std::string>& wanted_extensions = {}) {
-  tune_lavapipe_threads();
 #ifdef AFTERGLOW_SANITIZE
   keep_driver_libraries_mapped();
 #endif
@@ -142,6 +128,7 @@ DeviceInfo describe(VkPhysicalDevice pd, uint32_t index) {
   d.name = props.properties.deviceName;
   d.type = type_name(props.properties.deviceType);
   d.driver = std::string(driver.driverName) + " " + driver.driverInfo;
+  d.driver_id = driver.driverID;
   d.api_version = props.properties.apiVersion;
   bool sync2 = d.api_version >= VK_API_VERSION_1_3 ||
                has_device_extension(pd, VK_KHR_SYNCHRONIZATION_2_EXTENSION_NAME);
@@ -179,6 +166,17 @@ int choose_device(const std::vector<DeviceInfo>& infos, const std::string& wante
 }
 
 }  // namespace
+
+std::string outdated_driver_warning(VkDriverId driver_id, const std::string& driver_info) {
+  if (driver_id != VK_DRIVER_ID_MESA_LLVMPIPE) return "";
+  // Lavapipe's driverVersion is a constant 1; its release is in driverInfo, "Mesa 25.0.7-2~bpo12+1 (LLVM ...)".
+  const auto at = driver_info.find("Mesa ");
+  if (at == std::string::npos) return "";
+  const int major = std::atoi(driver_info.c_str() + at + 5);
+  if (major <= 0 || major >= 25) return "";
+  return "afterglow: warning: lavapipe " + driver_info + " is older than Mesa 25 and about 2x slower; "
+         "tools/install-deps.sh installs Mesa 25 from Debian's bookworm-backports";
+}
 
 std::vector<DeviceInfo> list_devices() {
   VkInstance instance = create_instance(false, nullptr);
@@ -229,6 +227,9 @@ Context::Context(const ContextOptions& options) {
   int chosen = choose_device(infos, options.device);
   physical = devices[chosen];
   driver_info = infos[chosen].driver;
+  driver_id = infos[chosen].driver_id;
+  if (auto warning = outdated_driver_warning(driver_id, driver_info); !warning.empty())
+    std::fprintf(stderr, "%s\n", warning.c_str());
   vkGetPhysicalDeviceProperties(physical, &properties);
   vkGetPhysicalDeviceMemoryProperties(physical, &memory);
   queue_family = uint32_t(compute_queue_family(physical, surface));

@@ -32,11 +32,17 @@ struct DeviceInfo {
   std::string type;    // "discrete", "integrated", "cpu", ...
   std::string driver;  // driver name and info
   uint32_t api_version = 0;
+  VkDriverId driver_id = VkDriverId(0);
   bool usable = false;  // has a compute queue, Vulkan 1.2 and synchronization2
 };
 
 // Lists the physical devices; throws DeviceError when there is no Vulkan at all.
 std::vector<DeviceInfo> list_devices();
+
+// Lavapipe before Mesa 25 runs both sides of every branch and stops loops after
+// 65535 iterations: about 2x slower on our shaders (docs/performance.md). Returns
+// the one-line warning for such a driver, "" for every other one.
+std::string outdated_driver_warning(VkDriverId driver_id, const std::string& driver_info);
 
 class Context {
  public:
@@ -54,6 +60,7 @@ class Context {
   VkPhysicalDeviceProperties properties{};
   VkPhysicalDeviceMemoryProperties memory{};
   std::string driver_info;
+  VkDriverId driver_id = VkDriverId(0);
   float timestamp_period_ns = 1.0f;  // 0 when the queue has no timestamps
   bool validation = false;
 

@@ -25,7 +25,7 @@ namespace {
 
 std::string uuid_hex(const uint8_t* uuid) {
   char b[2 * VK_UUID_SIZE + 1];
-  for (int i = 0; i < VK_UUID_SIZE; ++i) std::snprintf(b + 2 * i, 3, "%02x", uuid[i]);
+  for (uint32_t i = 0; i < VK_UUID_SIZE; ++i) std::snprintf(b + 2 * i, 3, "%02x", uuid[i]);
   return b;
 }
 

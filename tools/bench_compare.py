@@ -1,0 +1,82 @@
+#!/usr/bin/env python3
+"""Variants of a render measured against each other in one run, interleaved.
+
+Each --variant is a set of extra `afterglow bench` arguments, optionally led by
+environment assignments: "LP_NUM_THREADS=2 --tile-order linear". Every round runs
+every scene with every variant once, in turn, so that the machine's drift falls on
+all of them alike (this machine's timings swing 20-50 % between runs). Prints a
+Markdown table of each stage's median over rounds of the runs' median frames, the
+fastest run, and the speed-up against the first variant.
+
+    python3 tools/bench_compare.py --scenes scenes/paper.json --rounds 4 \\
+        --variant "LP_NUM_THREADS=2 --tile-order linear" --variant "LP_NUM_THREADS=2 --tile-order spread"
+"""
+import argparse
+import json
+import os
+import shlex
+import statistics
+import subprocess
+import sys
+import tempfile
+
+
+def split_variant(text):
+    env, args = {}, []
+    for tok in shlex.split(text):
+        if not args and "=" in tok and not tok.startswith("-"):
+            k, v = tok.split("=", 1)
+            env[k] = v
+        else:
+            args.append(tok)
+    return env, args
+
+
+def bench(exe, scene, common, variant):
+    env_extra, args = split_variant(variant)
+    with tempfile.NamedTemporaryFile(suffix=".json") as out:
+        env = dict(os.environ, **env_extra)
+        cmd = [exe, "bench", scene] + common + args + ["--repeat", "1", "--json", out.name]
+        subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
+        data = json.load(open(out.name))
+    c = data["configs"][0]
+    return {k: c[k + "_ms"]["median"] for k in ("raytrace", "accumulate", "tonemap", "frame_wall")}, data
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--exe", default="build/afterglow")
+    ap.add_argument("--scenes", default="scenes/paper.json", help="comma-separated scene files")
+    ap.add_argument("--bench-args", default="--size 1280x720 --spp 1 --frames 8 --warmup 2",
+                    help="arguments every run gets")
+    ap.add_argument("--variant", action="append", required=True)
+    ap.add_argument("--stage", default="raytrace", help="raytrace, accumulate, tonemap or frame_wall")
+    ap.add_argument("--rounds", type=int, default=4)
+    args = ap.parse_args()
+
+    common = shlex.split(args.bench_args)
+    scenes = args.scenes.split(",")
+    times = {(s, v): [] for s in scenes for v in args.variant}
+    meta = {}
+    for r in range(args.rounds):
+        for s in scenes:
+            for v in args.variant:
+                t, meta = bench(args.exe, s, common, v)
+                times[(s, v)].append(t[args.stage])
+        print(f"round {r + 1}/{args.rounds} done", file=sys.stderr)
+
+    print(f"Device: {meta['device']}, driver {meta['driver']}; `{args.bench_args}`, "
+          f"camera path {meta['camera_path']}; {args.rounds} rounds, interleaved.\n")
+    print(f"| scene | variant | {args.stage} ms (median of runs) | fastest run | speed-up vs first |")
+    print("|---|---|---:|---:|---:|")
+    for s in scenes:
+        base = None
+        for v in args.variant:
+            med = statistics.median(times[(s, v)])
+            base = base or med
+            print(f"| {os.path.basename(s)} | `{v or '(none)'}` | {med:.1f} | {min(times[(s, v)]):.1f} | "
+                  f"{base / med:.2f}x |")
+
+
+if __name__ == "__main__":
+    main()
