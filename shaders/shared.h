@@ -103,8 +103,8 @@ AG_CONST kSpecSpp = 3;
 AG_CONST kSpecFeatures = 4;  // a mask of kFeature* bits
 AG_CONST kSpecLightCount = 5;
 
-// Features a scene may use. llvmpipe runs both sides of every branch across
-// its SIMD lanes (it never skips a branch no lane takes), so the code of an
+// Features a scene may use. llvmpipe runs both sides of every branch some lane
+// takes for all its SIMD lanes (Mesa 22.3: of every branch), so the code of an
 // absent feature costs as much as a used one; the pipeline is specialised with
 // the scene's mask and the compiler drops the rest.
 AG_CONST kFeatureDiffuse = 1u;

@@ -32,6 +32,24 @@ TEST(Specialisation, SameImageAsTheGenericPipeline) {
   }
 }
 
+// The raytrace stage's spread tile order (raytrace_stage.cpp tile_row_stride)
+// only reorders workgroups: every pixel gets the same samples, so the same bytes.
+// Odd sizes too, where the last tile row is partial and the stride must still
+// be a permutation of the rows.
+TEST(Specialisation, TileOrderDoesNotChangeTheImage) {
+  Scene scene = load_scene(AFTERGLOW_SOURCE_DIR "/scenes/paper.json");
+  for (auto [w, h] : {std::pair{96u, 54u}, std::pair{37u, 61u}, std::pair{8u, 24u}, std::pair{5u, 3u}}) {
+    RenderSettings s = make_settings(w, h, 2, 8);
+    s.seed = 5;
+    s.spread_rows = true;
+    FrameImages spread = render_frame(scene, s);
+    s.spread_rows = false;
+    FrameImages linear = render_frame(scene, s);
+    EXPECT_EQ(spread.colour, linear.colour) << w << "x" << h;
+    EXPECT_EQ(spread.distance, linear.distance) << w << "x" << h;
+  }
+}
+
 TEST(Specialisation, EveryFeatureSceneRendersCorrectly) {
   Scene scene = load_scene(AFTERGLOW_SOURCE_DIR "/scenes/all-features.json");
   EXPECT_EQ(scene_features(scene), gpu::kFeatureAll) << describe_features(scene_features(scene));

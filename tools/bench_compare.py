@@ -10,6 +10,7 @@ fastest run, and the speed-up against the first variant.
 
     python3 tools/bench_compare.py --scenes scenes/paper.json --rounds 4 \\
         --variant "LP_NUM_THREADS=2 --tile-order linear" --variant "LP_NUM_THREADS=2 --tile-order spread"
+    python3 tools/bench_compare.py --variant=--generic --variant= --scenes scenes/diffuse.json
 """
 import argparse
 import json
@@ -49,33 +50,44 @@ def main():
     ap.add_argument("--scenes", default="scenes/paper.json", help="comma-separated scene files")
     ap.add_argument("--bench-args", default="--size 1280x720 --spp 1 --frames 8 --warmup 2",
                     help="arguments every run gets")
-    ap.add_argument("--variant", action="append", required=True)
-    ap.add_argument("--stage", default="raytrace", help="raytrace, accumulate, tonemap or frame_wall")
+    ap.add_argument("--variant", action="append", required=True,
+                    help="extra bench arguments; write --variant=--generic for one that starts with a dash")
+    ap.add_argument("--stages", default="raytrace",
+                    help="comma-separated: raytrace, accumulate, tonemap, frame_wall (the first gives the speed-up)")
     ap.add_argument("--rounds", type=int, default=4)
     args = ap.parse_args()
 
     common = shlex.split(args.bench_args)
     scenes = args.scenes.split(",")
     times = {(s, v): [] for s in scenes for v in args.variant}
+    drivers = {}
     meta = {}
     for r in range(args.rounds):
         for s in scenes:
             for v in args.variant:
                 t, meta = bench(args.exe, s, common, v)
-                times[(s, v)].append(t[args.stage])
+                times[(s, v)].append(t)
+                drivers[v] = meta["driver"].replace("llvmpipe ", "")
         print(f"round {r + 1}/{args.rounds} done", file=sys.stderr)
 
-    print(f"Device: {meta['device']}, driver {meta['driver']}; `{args.bench_args}`, "
-          f"camera path {meta['camera_path']}; {args.rounds} rounds, interleaved.\n")
-    print(f"| scene | variant | {args.stage} ms (median of runs) | fastest run | speed-up vs first |")
-    print("|---|---|---:|---:|---:|")
+    print(f"Device: {meta['device']}; `{args.bench_args}`, camera path {meta['camera_path']}; "
+          f"{args.rounds} rounds, interleaved.\n")
+    stages = args.stages.split(",")
+    head = " | ".join(f"{st} ms median (fastest run)" for st in stages)
+    print(f"| scene | variant | driver | {head} | speed-up vs first ({stages[0]}) |")
+    print("|---|---|---|" + "---:|" * (len(stages) + 1))
     for s in scenes:
         base = None
         for v in args.variant:
-            med = statistics.median(times[(s, v)])
-            base = base or med
-            print(f"| {os.path.basename(s)} | `{v or '(none)'}` | {med:.1f} | {min(times[(s, v)]):.1f} | "
-                  f"{base / med:.2f}x |")
+            cells = []
+            for st in stages:
+                runs = [t[st] for t in times[(s, v)]]
+                med = statistics.median(runs)
+                cells.append("-" if med < 0 else f"{med:.1f} ({min(runs):.1f})")
+            first = statistics.median([t[stages[0]] for t in times[(s, v)]])
+            base = base or (first if first > 0 else None)
+            speed = f"{base / first:.2f}x" if base and first > 0 else "-"
+            print(f"| {os.path.basename(s)} | `{v or '(none)'}` | {drivers[v]} | {' | '.join(cells)} | {speed} |")
 
 
 if __name__ == "__main__":
