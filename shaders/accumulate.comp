@@ -4,7 +4,11 @@
 // inverse view-projection and the first-hit distance, project it with the
 // previous camera's view-projection, fetch the history there (bilinear, each
 // tap checked against its stored distance), and blend. Rejected pixels start
-// over from this frame's sample alone.
+// over from this frame's sample alone. A pixel that shows a mirror or glass
+// (kSpecAccumChain) is reprojected by what it shows: the point Q at the end of
+// its specular chain is found again from the previous camera through the same
+// chain (a Gauss-Newton solve in the old image, docs/reprojection.md), and the
+// history there is taken when it shows the same chain at the same path length.
 #extension GL_GOOGLE_include_directive : require
 #extension GL_EXT_control_flow_attributes : require
 
@@ -15,6 +19,7 @@ layout(local_size_x = kTileX, local_size_y = kTileY) in;
 layout(constant_id = kSpecAccumMode) const uint kMode = kAccumReproject;
 layout(constant_id = kSpecAccumDebug) const uint kDebug = 0;
 layout(constant_id = kSpecAccumMask) const uint kWriteMask = 1;
+layout(constant_id = kSpecAccumChain) const uint kChain = 0;
 
 layout(std140, binding = kAcBindingFrame) uniform FrameBlock { FrameUniforms u; };
 layout(binding = kAcBindingColour, rgba32f) uniform readonly image2D in_colour;
@@ -26,6 +31,17 @@ layout(binding = kAcBindingCountOut, r32f) uniform writeonly image2D count_out;
 layout(binding = kAcBindingMask, r32ui) uniform writeonly uimage2D mask_out;
 layout(binding = kAcBindingDebugColour, rgba32f) uniform writeonly image2D debug_colour;
 layout(binding = kAcBindingDebugDist, r32f) uniform writeonly image2D debug_dist;
+layout(std140, binding = kAcBindingScene) uniform SceneBlock { SceneUniforms scene; };
+layout(binding = kAcBindingTarget, rgba32f) uniform readonly image2D in_target;
+layout(binding = kAcBindingChain, r32ui) uniform readonly uimage2D in_chain;
+layout(binding = kAcBindingHistChainIn, r32ui) uniform readonly uimage2D hist_chain_in;
+layout(binding = kAcBindingHistChainOut, r32ui) uniform writeonly uimage2D hist_chain_out;
+layout(binding = kAcBindingDebugPos, rgba32f) uniform writeonly image2D debug_pos;
+
+#include "random.glsl"
+#include "intersect.glsl"
+#include "scatter.glsl"
+#include "chain.glsl"
 
 // Bit tests, not isnan/isinf: those may be folded away by compilers that
 // assume no NaN without explicit float controls.
@@ -38,13 +54,83 @@ struct History {
   float count;    // frames accumulated
   float distance; // history distance at the reprojected position (debug view)
   bool valid;
+  vec4 where;     // debug view: xy the old image position, z solver iterations, w its residual
 };
 
-// The paper's reprojection. Camera-relative throughout: q is the hit point
-// relative to the previous camera, so positions far from the origin keep
-// their precision.
-History reproject(ivec2 pix, float t, inout uint mask) {
-  History h = History(vec3(0.0), 0.0, 0.0, false);
+// With chains, the history's path length also carries a tag of its chain in
+// its lowest 8 mantissa bits (a relative change below 3e-5, far under the
+// rejection threshold), so every bilinear tap is checked against the chain
+// without another image read: a mirror tap whose path length happens to match
+// a ground pixel's distance is not mixed in. 0 for no chain; the full chain is
+// compared at the strongest tap.
+uint chain_tag(uint chain) { return chain == 0u ? 0u : (((chain * 2654435761u) >> 25) | 0x80u); }
+float tagged(float len, uint chain) {
+  return is_sky(len) ? len : uintBitsToFloat((floatBitsToUint(len) & ~0xffu) | chain_tag(chain));
+}
+uint tag_of(float len) { return floatBitsToUint(len) & 0xffu; }
+
+// The previous camera's ray through continuous image position x (pixels; the
+// image's corner at 0, pixel centres at +0.5), as raytrace.comp makes rays.
+vec3 prev_ray(vec2 x) {
+  vec2 uv = x / vec2(u.width, u.height);
+  return normalize(u.prev_cam_top_left.xyz + uv.x * u.prev_cam_horizontal.xyz + uv.y * u.prev_cam_vertical.xyz);
+}
+
+// For the old camera's ray through x, replayed through the chain: how far Q is
+// from the line the last segment follows (the sky: how far the last direction
+// is from Q's direction). len: the path's length to Q.
+vec3 chain_residual(vec2 x, uint chain, vec3 c_old, vec3 q, bool q_sky, out float len, out bool ok) {
+  vec3 o = c_old, d = prev_ray(x);
+  ok = follow_chain(chain, o, d, len);
+  if (q_sky) return d - q;
+  vec3 oq = q - o;
+  float along = dot(oq, d);
+  len += along;
+  ok = ok && along > 0.0;
+  return oq - along * d;
+}
+
+// Gauss-Newton in the old image from the guess x: the residual is a smooth
+// function of x wherever the chain holds, and zero at the old pixel that saw Q
+// through it. The Jacobian by forward differences (2 more replays a step).
+// True when it converged: the last step under 1e-3 px and the residual, as an
+// angle seen from the last vertex, under kSolveTolerance.
+const uint kSolveIterations = 6u;
+const float kSolveStep = 0.05;       // px, the difference step
+const float kSolveTolerance = 1e-4;  // rad, about a tenth of a pixel at 720p and 40 degrees
+const float kSolveMaxMove = 8.0;     // px per step: a damped step stays in the chain's basin
+bool solve_chain(inout vec2 x, uint chain, vec3 c_old, vec3 q, bool q_sky, out float len, out vec2 stats) {
+  stats = vec2(0.0);
+  for (uint it = 0u; it < kSolveIterations; ++it) {
+    bool ok0, okx, oky;
+    float l0, lx, ly;
+    vec3 r = chain_residual(x, chain, c_old, q, q_sky, l0, ok0);
+    vec3 jx = (chain_residual(x + vec2(kSolveStep, 0.0), chain, c_old, q, q_sky, lx, okx) - r) / kSolveStep;
+    vec3 jy = (chain_residual(x + vec2(0.0, kSolveStep), chain, c_old, q, q_sky, ly, oky) - r) / kSolveStep;
+    if (!(ok0 && okx && oky)) return false;
+    float a = dot(jx, jx), b = dot(jx, jy), c = dot(jy, jy);
+    float det = a * c - b * b;
+    if (!(det > 0.0)) return false;
+    vec2 g = vec2(dot(jx, r), dot(jy, r));
+    vec2 step = -vec2(c * g.x - b * g.y, a * g.y - b * g.x) / det;
+    float moved = length(step);
+    if (moved > kSolveMaxMove) step *= kSolveMaxMove / moved;
+    x += step;
+    stats.x = float(it + 1u);
+    if (moved < 1e-3) break;
+  }
+  bool ok;
+  vec3 r = chain_residual(x, chain, c_old, q, q_sky, len, ok);
+  stats.y = length(r) / (q_sky ? 1.0 : max(len, 1e-30));
+  return ok && stats.y < kSolveTolerance;
+}
+
+// The paper's reprojection, and through the chain for mirror and glass pixels.
+// Camera-relative throughout for the first hit: q is the hit point relative to
+// the previous camera, so positions far from the origin keep their precision.
+// t is the first-hit distance, target and chain this frame's (shared.h kChain*).
+History reproject(ivec2 pix, float t, vec4 target, uint chain, inout uint mask) {
+  History h = History(vec3(0.0), 0.0, 0.0, false, vec4(-1.0));
   vec2 size = vec2(u.width, u.height);
   // The exact ray sample 0 traced, so P is the point whose distance we have.
   vec2 ndc = (vec2(pix) + u.jitter.xy) / size * 2.0 - 1.0;
@@ -56,15 +142,38 @@ History reproject(ivec2 pix, float t, inout uint mask) {
   // Continuous coordinates in the previous image, with its sample positions
   // (pixel + its jitter) at integers.
   vec2 p_img = (clip.xy / clip.w * 0.5 + 0.5) * size;
+  bool behind = !(clip.w > 0.0);
+  float expected = sky ? 0.0 : length(q.xyz);  // |P - C_old|
+  if (kChain != 0u && chain != 0u) {
+    // What the pixel shows lies at the end of its chain: find the old image
+    // position whose ray, through the same chain, reaches Q. The first hit's
+    // reprojection is the guess (exact for a still camera).
+    mask |= kMaskChain;
+    sky = is_sky(target.w);
+    vec3 c_old = u.cam_origin.xyz - u.cam_delta.xyz;
+    vec3 q_world = sky ? target.xyz : u.cam_origin.xyz + target.xyz;
+    vec2 x = behind ? vec2(pix) + u.jitter.xy : p_img;
+    vec2 stats;
+    float len;
+    bool solved = (chain & kChainTooLong) == 0u && solve_chain(x, chain, c_old, q_world, sky, len, stats);
+    h.where = vec4(x, stats);
+    if (!solved) {
+      mask |= kMaskSolveFailed;
+      return h;
+    }
+    p_img = x;
+    behind = false;
+    expected = sky ? 0.0 : len;
+  }
+  h.where.xy = p_img;
   vec2 p = p_img - u.jitter.zw;
-  if (!(clip.w > 0.0) || any(lessThan(p_img, vec2(0.0))) || any(greaterThan(p_img, size))) {
+  if (behind || any(lessThan(p_img, vec2(0.0))) || any(greaterThan(p_img, size))) {
     mask |= kMaskOffscreen;
     return h;
   }
-  float expected = sky ? 0.0 : length(q.xyz);  // |P - C_old|
   ivec2 base = ivec2(floor(p));
   vec2 f = p - vec2(base);
-  vec4 taps[4];  // rgb, a = distance
+  vec4 taps[4];  // rgb, a = distance (the path's length to what the pixel shows)
   ivec2 tap_xy[4];
   float tap_w[4];
   float inv_interp = 0.0;
@@ -85,11 +194,16 @@ History reproject(ivec2 pix, float t, inout uint mask) {
   // each tap is tested on its own and only matching taps are used.
   // A sky tap (1/inf = 0) never makes the neighbourhood continuous.
   bool continuous = !sky && !any_sky && abs(inv_interp * expected - 1.0) <= u.reject_threshold;
+  uint tag = chain_tag(chain);
+  if (kChain != 0u)
+    for (int k = 0; k < 4; ++k) continuous = continuous && tag_of(taps[k].a) == tag;
   float weight_sum = 0.0, best_w = -1.0;
   ivec2 best = tap_xy[0];
   for (int k = 0; k < 4; ++k) {
     float t_k = taps[k].a;
-    bool same = continuous || (sky ? is_sky(t_k) : abs(t_k - expected) <= u.reject_threshold * expected);
+    bool same = continuous || (sky ? is_sky(t_k)
+                                   : abs(t_k - expected) <= u.reject_threshold * expected &&
+                                         (kChain == 0u || tag_of(t_k) == tag));
     float w = same ? tap_w[k] : 0.0;
     h.colour += w * taps[k].rgb;
     h.distance += w > 0.0 ? w * t_k : 0.0;
@@ -105,27 +219,37 @@ History reproject(ivec2 pix, float t, inout uint mask) {
     mask |= kMaskDistance;
     return h;
   }
+  // The history there must show the same chain: after the camera moved, a
+  // mirror may show another object at the same path length.
+  if (kChain != 0u && imageLoad(hist_chain_in, best).r != chain) {
+    mask |= kMaskChainMismatch;
+    return h;
+  }
   h.colour /= weight_sum;
-  h.distance = sky ? t : h.distance / weight_sum;
+  h.distance = sky ? kInfinity : h.distance / weight_sum;
   h.valid = true;
   return h;
 }
 
 History same_pixel(ivec2 pix) {
   vec4 c = imageLoad(hist_in, pix);
-  return History(c.rgb, imageLoad(count_in, pix).r, c.a, true);
+  return History(c.rgb, imageLoad(count_in, pix).r, c.a, true, vec4(vec2(pix) + u.jitter.zw, 0.0, 0.0));
 }
 
 void accumulate_pixel(ivec2 pix) {
   vec3 c = imageLoad(in_colour, pix).rgb;
   float t = imageLoad(in_distance, pix).r;
+  // With chains the history keeps the length of the path to what the pixel
+  // shows (the first-hit distance where there is no specular vertex).
+  vec4 target = kChain != 0u ? imageLoad(in_target, pix) : vec4(0.0, 0.0, 0.0, t);
+  uint chain = kChain != 0u ? imageLoad(in_chain, pix).r : 0u;
   uint mask = 0u;
 
-  History h = History(vec3(0.0), 0.0, 0.0, false);
+  History h = History(vec3(0.0), 0.0, 0.0, false, vec4(-1.0));
   if (u.history_valid == 0u) {
     mask |= kMaskReset;
   } else {
-    h = kMode == kAccumPlain ? same_pixel(pix) : reproject(pix, t, mask);
+    h = kMode == kAccumPlain ? same_pixel(pix) : reproject(pix, t, target, chain, mask);
   }
   // A history of no frames (a pixel whose only sample was not finite) is none.
   h.valid = h.valid && h.count > 0.0;
@@ -149,12 +273,14 @@ void accumulate_pixel(ivec2 pix) {
     result = c;
     count = 1.0;
   }
-  imageStore(hist_out, pix, vec4(result, t));
+  imageStore(hist_out, pix, vec4(result, kChain != 0u ? tagged(target.w, chain) : target.w));
+  if (kChain != 0u) imageStore(hist_chain_out, pix, uvec4(chain));
   imageStore(count_out, pix, vec4(count));
   if (kWriteMask != 0u) imageStore(mask_out, pix, uvec4(mask | (h.valid ? kMaskAccepted : 0u)));
   if (kDebug != 0u) {
     imageStore(debug_colour, pix, vec4(h.colour, n));
     imageStore(debug_dist, pix, vec4(h.valid ? h.distance : 0.0));
+    imageStore(debug_pos, pix, h.where);
   }
 }
 

@@ -27,6 +27,10 @@ layout(std140, binding = kRtBindingScene) uniform SceneBlock { SceneUniforms sce
 layout(binding = kRtBindingColour, rgba32f) uniform image2D out_colour;  // read from the second pass on
 layout(push_constant) uniform PassBlock { RaytracePass pass; };
 layout(binding = kRtBindingDistance, r32f) uniform writeonly image2D out_distance;
+layout(binding = kRtBindingTarget, rgba32f) uniform writeonly image2D out_target;  // with kFeatureChain
+layout(binding = kRtBindingChain, r32ui) uniform writeonly uimage2D out_chain;     // with kFeatureChain
+
+#include "chain.glsl"
 
 struct Hit {
   float t;
@@ -34,6 +38,7 @@ struct Hit {
   vec3 n;        // geometric normal, outward
   float scale;   // magnitude of the coordinates that produced p, for the spawn offset
   uint material;
+  uint object;   // sphere i: i + 1, plane j: kChainPlane + j (shared.h kChain*)
 };
 
 // Nearest hit along the ray; false for the sky. The winning object's data is
@@ -43,6 +48,7 @@ bool closest_hit(vec3 o, vec3 d, out Hit h) {
   h.t = kInfinity;
   vec4 best_cr = vec4(0.0);
   uint best_material = 0u;
+  uint best_object = 0u;
   bool plane = false;
   for (uint i = 0u; i < kSphereCount; ++i) {
     vec4 cr = scene.spheres[i].center_radius;
@@ -52,6 +58,7 @@ bool closest_hit(vec3 o, vec3 d, out Hit h) {
       h.t = t;
       best_cr = cr;
       best_material = material;
+      best_object = i + 1u;
     }
   }
   for (uint i = 0u; i < kPlaneCount; ++i) {
@@ -62,11 +69,13 @@ bool closest_hit(vec3 o, vec3 d, out Hit h) {
       h.t = t;
       best_cr = nd;
       best_material = material;
+      best_object = kChainPlane + i;
       plane = true;
     }
   }
   if (h.t == kInfinity) return false;
   h.material = best_material;
+  h.object = best_object;
   vec3 p = o + h.t * d;
   // Re-project the hit point onto the surface: its error is then that of the
   // surface's own coordinates, not of the ray's length.
@@ -228,6 +237,40 @@ vec3 trace_path(vec3 o, vec3 d, inout uint rng, out float first_t) {
   return radiance;
 }
 
+// Sample 0's specular chain (shared.h kChain*): its camera ray followed through
+// perfect mirrors and clear glass, always by the same lobe, to the first vertex
+// that is not specular. Only geometry: the colour comes from the random paths,
+// so the estimate is the same unbiased one with or without the chain.
+void trace_chain(vec3 o, vec3 d, out vec4 target, out uint chain) {
+  chain = 0u;
+  float len = 0.0;
+  for (uint v = 0u; v <= kChainVertices; ++v) {
+    Hit h;
+    if (!closest_hit(o, d, h)) {
+      target = vec4(d, kInfinity);  // the sky: a point at infinity, only its direction
+      return;
+    }
+    len += h.t;
+    Material m = scene.materials[h.material];
+    uint kind = specular_kind(m);
+    if (kind == 0u || v == kChainVertices) {
+      if (kind != 0u) chain |= kChainTooLong;
+      target = vec4(h.p - u.cam_origin.xyz, len);
+      return;
+    }
+    bool entering = dot(d, h.n) < 0.0;
+    vec3 n = entering ? h.n : -h.n;
+    vec3 next;
+    float F = 1.0;
+    bool refracted = kind == 2u && chain_refract(d, n, entering, m.ior, next, F) && F <= 0.5;
+    if (!refracted) next = reflect(d, n);
+    chain |= (h.object | (refracted ? 0u : kChainReflect)) << (kChainBits * v);
+    o = spawn_origin(h, n, next);
+    d = next;
+  }
+  target = vec4(d, kInfinity);  // not reached
+}
+
 void main() {
   // The workgroup's tile row, in the order of RaytracePass.row_stride (a permutation of the rows).
   uint tile_row = (gl_WorkGroupID.y * pass.row_stride) % gl_NumWorkGroups.y;
@@ -265,4 +308,13 @@ void main() {
   }
   imageStore(out_colour, ivec2(pix), vec4(colour, 1.0));
   if (pass.pass == 0u) imageStore(out_distance, ivec2(pix), vec4(distance));
+  if (has(kFeatureChain) && pass.pass == 0u) {
+    vec2 uv = (vec2(pix) + u.jitter.xy) / size;
+    vec3 dir = normalize(u.cam_top_left.xyz + uv.x * u.cam_horizontal.xyz + uv.y * u.cam_vertical.xyz);
+    vec4 target;
+    uint chain;
+    trace_chain(u.cam_origin.xyz, dir, target, chain);
+    imageStore(out_target, ivec2(pix), target);
+    imageStore(out_chain, ivec2(pix), uvec4(chain));
+  }
 }

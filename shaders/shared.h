@@ -43,6 +43,27 @@ AG_CONST kRtBindingFrame = 0;     // uniform FrameUniforms
 AG_CONST kRtBindingScene = 1;     // uniform SceneUniforms
 AG_CONST kRtBindingColour = 2;    // storage image rgba32f, written
 AG_CONST kRtBindingDistance = 3;  // storage image r32f, written
+AG_CONST kRtBindingTarget = 4;    // storage image rgba32f, written with kFeatureChain (see below)
+AG_CONST kRtBindingChain = 5;     // storage image r32ui, written with kFeatureChain
+
+// The specular chain of a pixel (primary surface replacement). For sample 0's
+// camera ray the raytrace stage also follows the specular vertices
+// deterministically (a perfect mirror reflects; a clear dielectric refracts,
+// or reflects where Fresnel's F > 1/2 or under total internal reflection) to
+// the first vertex Q that is not specular: a diffuse or glossy surface, a
+// light, or the sky. The target image holds Q relative to the camera (the sky:
+// the final direction) and, in w, the length of the whole path to Q (+inf for
+// the sky). The chain image lists the specular objects passed, kChainBits a
+// vertex, the first in the lowest bits: the object (sphere i: i + 1, plane j:
+// kChainPlane + j) and whether it reflected (kChainReflect). 0: no specular
+// vertex, Q is the first hit. The reprojection finds Q again from the old
+// camera through the same chain (accumulate.comp).
+AG_CONST kChainVertices = 3u;
+AG_CONST kChainBits = 10u;
+AG_CONST kChainObjectMask = 511u;   // the object code of one vertex
+AG_CONST kChainPlane = 256u;        // plane j is kChainPlane + j
+AG_CONST kChainReflect = 512u;      // this vertex reflected (mirror, TIR or F > 1/2)
+AG_CONST kChainTooLong = 1u << 30;  // more than kChainVertices specular vertices: not reprojected
 
 // The scene lives in a uniform buffer, not a storage buffer: llvmpipe reads a
 // storage buffer lane by lane whenever some lanes are inactive (inside the
@@ -68,6 +89,12 @@ AG_CONST kAcBindingCountOut = 6;     // r32f, frames accumulated in the new hist
 AG_CONST kAcBindingMask = 7;         // r32ui, kMask* bits, written
 AG_CONST kAcBindingDebugColour = 8;  // rgba32f, reprojected history colour (frame dump only), written
 AG_CONST kAcBindingDebugDist = 9;    // r32f, reprojected history distance (frame dump only), written
+AG_CONST kAcBindingScene = 10;       // uniform SceneUniforms (the chain's objects)
+AG_CONST kAcBindingTarget = 11;      // rgba32f, this frame's chain target Q and path length, read
+AG_CONST kAcBindingChain = 12;       // r32ui, this frame's chain, read
+AG_CONST kAcBindingHistChainIn = 13; // r32ui, the chain of the previous history, read
+AG_CONST kAcBindingHistChainOut = 14;// r32ui, this frame's chain into the new history, written
+AG_CONST kAcBindingDebugPos = 15;    // rgba32f, where the history was fetched: xy old image position, z solver iterations, w residual (frame dump only)
 
 // Each accumulate invocation handles a row of pixels: lavapipe pays a fixed
 // cost per invocation (about 11 ns per pixel per dispatch at one pixel each).
@@ -77,6 +104,7 @@ AG_CONST kAccumPixelsPerInvocation = 4;
 AG_CONST kSpecAccumMode = 0;   // kAccumPlain or kAccumReproject
 AG_CONST kSpecAccumDebug = 1;  // 1: also write the reprojected history (frame dump)
 AG_CONST kSpecAccumMask = 2;   // 1: write the mask (on frames that read it back: the store costs ~5 ms at 720p)
+AG_CONST kSpecAccumChain = 3;  // 1: the scene has specular chains and the variant reprojects them
 
 AG_CONST kAccumNone = 0u;       // the stage is not recorded
 AG_CONST kAccumPlain = 1u;      // blend with the history at the same pixel
@@ -88,6 +116,12 @@ AG_CONST kMaskOffscreen = 2u;    // rejected: the point was outside the previous
 AG_CONST kMaskDistance = 4u;     // rejected: distance differs from the history distance
 AG_CONST kMaskReset = 8u;        // rejected: no valid history (first frame, cut, resize)
 AG_CONST kMaskNanReplaced = 16u; // this frame's sample was not finite and was replaced
+AG_CONST kMaskChain = 32u;       // the pixel shows a specular chain and was reprojected through it
+AG_CONST kMaskChainMismatch = 64u;  // rejected: the history at the old position shows another chain
+AG_CONST kMaskSolveFailed = 128u;   // rejected: the old position through the chain was not found
+
+// Reprojection variants (FrameUniforms.reproject_flags): the paper's method is 0.
+AG_CONST kReprojChain = 1u;  // reproject what a mirror or glass pixel shows, through its chain
 
 // Descriptor set 0 of the tonemap stage.
 AG_CONST kTmBindingFrame = 0;     // uniform FrameUniforms
@@ -122,6 +156,9 @@ AG_CONST kFeatureInjectNonFinite = 256u;
 // A setting, not a scene feature: next-event estimation (light sampling with
 // multiple importance sampling) at diffuse vertices; off is the paper's tracer.
 AG_CONST kFeatureLightSampling = 512u;
+// A setting: raytrace also writes the specular chain of sample 0 (the target
+// and chain images), for the reprojection through mirrors and glass.
+AG_CONST kFeatureChain = 1024u;
 
 // Material flags (Material.flags).
 AG_CONST kMatChecker = 1u;   // diffuse albedo is a 3D checkerboard of albedo / albedo2
@@ -194,12 +231,16 @@ struct FrameUniforms {
   float alpha;           // blend weight of the new sample; 0 = auto
   float alpha_floor;     // auto: the smallest weight while the camera moves
   float reject_threshold;// relative distance difference beyond which history is rejected
-  uint pad2;
+  uint reproject_flags;  // kReproj* bits
   // Sample 0 of every pixel sits at the same offset inside its pixel this
   // frame (a low-discrepancy sequence over frames): the distance image then
   // belongs to known positions, so the reprojection rebuilds exactly the
   // traced point and compares it with the old frame's exact sample positions.
   vec4 jitter;           // xy: this frame's offset in [0, 1)^2, zw: the previous frame's
+  // The previous frame's camera rays (as cam_top_left etc.), for the chain solve.
+  vec4 prev_cam_top_left;
+  vec4 prev_cam_horizontal;
+  vec4 prev_cam_vertical;
 };
 
 #ifdef __cplusplus
@@ -207,7 +248,7 @@ static_assert(sizeof(RaytracePass) == 16);
 static_assert(sizeof(Sphere) == 32);
 static_assert(sizeof(Plane) == 32);
 static_assert(sizeof(Material) == 96);
-static_assert(sizeof(FrameUniforms) == 128 + 16 * 11);
+static_assert(sizeof(FrameUniforms) == 128 + 16 * 14);
 static_assert(sizeof(Light) == 48);
 static_assert(sizeof(SceneUniforms) <= 16384);
 }  // namespace ag::gpu

@@ -1,5 +1,7 @@
 #include "frame_dump.h"
 
+#include <cmath>
+
 #include "io/image_io.h"
 #include "shared.h"
 
@@ -12,11 +14,29 @@ void write_frame_dump(const std::string& path, const FrameImages& img) {
     mask[i] = (img.mask[i] & gpu::kMaskAccepted) ? 1.0f : 0.0f;
     nan_replaced[i] = (img.mask[i] & gpu::kMaskNanReplaced) ? 1.0f : 0.0f;
   }
-  std::vector<float> reason(n, 0.0f);  // 0 accepted, 1 off screen, 2 distance, 3 reset
+  // 0 accepted, 1 off screen, 2 distance, 3 reset, 4 another chain, 5 chain solve failed
+  std::vector<float> reason(n, 0.0f), chain(n, 0.0f);
   for (size_t i = 0; i < img.mask.size(); ++i) {
     uint32_t m = img.mask[i];
-    reason[i] = (m & gpu::kMaskOffscreen) ? 1.0f : (m & gpu::kMaskDistance) ? 2.0f : (m & gpu::kMaskReset) ? 3.0f : 0.0f;
+    reason[i] = (m & gpu::kMaskOffscreen)       ? 1.0f
+                : (m & gpu::kMaskDistance)      ? 2.0f
+                : (m & gpu::kMaskReset)         ? 3.0f
+                : (m & gpu::kMaskChainMismatch) ? 4.0f
+                : (m & gpu::kMaskSolveFailed)   ? 5.0f
+                                                : 0.0f;
+    chain[i] = (m & gpu::kMaskChain) ? 1.0f : 0.0f;
   }
+  // Where the history was fetched, as an offset from the pixel (NaN where nothing was reprojected).
+  std::vector<float> moved(2 * n, std::nanf("")), solver(2 * n, 0.0f);
+  if (!img.history_position.empty())
+    for (size_t i = 0; i < n; ++i) {
+      const float* p = &img.history_position[4 * i];
+      if (p[0] < 0.0f) continue;
+      moved[2 * i] = p[0] - (float(i % img.width) + 0.5f);
+      moved[2 * i + 1] = p[1] - (float(i / img.width) + 0.5f);
+      solver[2 * i] = std::max(p[2], 0.0f);
+      solver[2 * i + 1] = std::max(p[3], 0.0f);
+    }
   for (size_t i = 0; i < n; ++i)
     for (int c = 0; c < 3; ++c) ldr[3 * i + c] = img.ldr.empty() ? 0.0f : img.ldr[4 * i + c] / 255.0f;
   std::vector<io::ExrLayer> layers = {
@@ -26,6 +46,9 @@ void write_frame_dump(const std::string& path, const FrameImages& img) {
       {"history_distance", {"Z"}, img.history_distance.data(), 1},
       {"mask", {"Y"}, mask.data(), 1},
       {"reject_reason", {"Y"}, reason.data(), 1},
+      {"chain", {"Y"}, chain.data(), 1},
+      {"reprojected_offset", {"X", "Y"}, moved.data(), 2},
+      {"chain_solver", {"iterations", "residual"}, solver.data(), 2},
       {"nan_replaced", {"Y"}, nan_replaced.data(), 1},
       {"accumulated", {"R", "G", "B"}, img.colour.data(), 4},
       {"count", {"Y"}, img.count.data(), 1},

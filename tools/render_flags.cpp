@@ -28,6 +28,9 @@ void add_render_flags(CLI::App* cmd, RenderFlags& f) {
   cmd->add_flag("--generic", f.generic, "use the all-features raytrace pipeline instead of the scene's specialisation");
   cmd->add_option("--light-sampling", f.light_sampling,
                   "on: next-event estimation with multiple importance sampling (default); off: the paper's tracer");
+  cmd->add_option("--reproject", f.reproject,
+                  "paper: the paper's reprojection by the first hit; chain: mirror and glass pixels are reprojected "
+                  "by what they show, through their specular chain (default; docs/reprojection.md)");
   cmd->add_option("--samples-per-pass", f.samples_per_pass,
                   "raytrace samples per dispatch (default 0: automatic, at most 32768 loop iterations per pixel)");
   cmd->add_option("--tile-order", f.tile_order,
@@ -46,6 +49,12 @@ uint32_t parse_accumulate(const std::string& flag, const std::string& v) {
 
 const char* accumulate_name(uint32_t mode) {
   return mode == gpu::kAccumPlain ? "plain" : mode == gpu::kAccumReproject ? "reproject" : "none";
+}
+
+uint32_t parse_reproject(const std::string& flag, const std::string& v) {
+  if (v == "paper") return 0u;
+  if (v == "chain") return gpu::kReprojChain;
+  throw InputError(flag + ": expected paper or chain, got \"" + v + "\"");
 }
 
 float parse_alpha(const std::string& flag, const std::string& v) {
@@ -123,6 +132,7 @@ Job make_job(const RenderFlags& f) {
     throw InputError("--light-sampling: expected on or off, got \"" + f.light_sampling + "\"");
   s.light_sampling = f.light_sampling == "on";
   s.samples_per_pass = f.samples_per_pass;
+  s.reproject_flags = parse_reproject("--reproject", f.reproject);
   if (f.tile_order != "spread" && f.tile_order != "linear")
     throw InputError("--tile-order: expected spread or linear, got \"" + f.tile_order + "\"");
   s.spread_rows = f.tile_order == "spread";

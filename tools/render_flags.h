@@ -28,6 +28,7 @@ struct RenderFlags {
   bool inject_nonfinite = false;
   std::string light_sampling = "on";
   uint32_t samples_per_pass = 0;
+  std::string reproject = "chain";
   std::string tile_order = "spread";
   DeviceFlags device;
 };
@@ -47,6 +48,8 @@ Job make_job(const RenderFlags& flags);
 
 uint32_t parse_accumulate(const std::string& flag, const std::string& value);
 const char* accumulate_name(uint32_t mode);
+// "paper" -> 0, "chain" -> kReprojChain.
+uint32_t parse_reproject(const std::string& flag, const std::string& value);
 // "auto" -> 0, else a number in (0, 1].
 float parse_alpha(const std::string& flag, const std::string& value);
 

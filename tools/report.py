@@ -70,6 +70,10 @@ def path_pose(base, spec, frame):
         f = normalize(p["look_at"] - p["position"])
         p["position"] = p["position"] + k * f
         p["look_at"] = p["look_at"] + k * f
+    elif kind == "truck":
+        r = normalize(np.cross(p["look_at"] - p["position"], p["up"]))
+        p["position"] = p["position"] + k * r
+        p["look_at"] = p["look_at"] + k * r
     else:
         raise ValueError(spec)
     return p
@@ -215,7 +219,7 @@ class Engine:
         self.references_rendered += 1
         return read_exr(path)[0]
 
-    def sequence(self, scene_path, path, frames, size, spp, mode, alpha, seed, lights="on"):
+    def sequence(self, scene_path, path, frames, size, spp, mode, alpha, seed, lights="on", reproject="paper"):
         out = os.path.join(self.work, "seq")
         os.makedirs(out, exist_ok=True)
         for f in os.listdir(out):
@@ -226,6 +230,8 @@ class Engine:
                 "--frame-log", log, "--out", os.path.join(out, "f_%04d.exr")]
         if mode != "none":
             args += ["--alpha", alpha]
+        if mode == "reproject":
+            args += ["--reproject", reproject]
         t0 = time.time()
         self.run(args)
         wall = time.time() - t0

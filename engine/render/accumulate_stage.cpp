@@ -16,17 +16,26 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
       image, image,                       // history out, count out
       image,                              // mask
       image, image,                       // debug colour, debug distance
+      VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kAcBindingScene
+      image, image,                       // target, chain
+      image, image,                       // history chain in, out
+      image,                              // debug position
   };
   for (uint32_t v = 0; v < 3; ++v) {
     if (v == kAccumWithDebug && !debug) break;
     const uint32_t mask = v >= kAccumWithMask ? 1u : 0u, dbg = v == kAccumWithDebug ? 1u : 0u;
-    st.plain[v] = vk::create_compute_pipeline(
-        ctx, "accumulate.comp.spv", bindings,
-        {{gpu::kSpecAccumMode, gpu::kAccumPlain}, {gpu::kSpecAccumDebug, dbg}, {gpu::kSpecAccumMask, mask}});
+    const uint32_t chain = in.chain ? 1u : 0u;
+    st.plain[v] = vk::create_compute_pipeline(ctx, "accumulate.comp.spv", bindings,
+                                              {{gpu::kSpecAccumMode, gpu::kAccumPlain},
+                                               {gpu::kSpecAccumDebug, dbg},
+                                               {gpu::kSpecAccumMask, mask},
+                                               {gpu::kSpecAccumChain, chain}});
     if (mode == gpu::kAccumReproject)
-      st.reproject[v] = vk::create_compute_pipeline(
-          ctx, "accumulate.comp.spv", bindings,
-          {{gpu::kSpecAccumMode, gpu::kAccumReproject}, {gpu::kSpecAccumDebug, dbg}, {gpu::kSpecAccumMask, mask}});
+      st.reproject[v] = vk::create_compute_pipeline(ctx, "accumulate.comp.spv", bindings,
+                                                    {{gpu::kSpecAccumMode, gpu::kAccumReproject},
+                                                     {gpu::kSpecAccumDebug, dbg},
+                                                     {gpu::kSpecAccumMask, mask},
+                                                     {gpu::kSpecAccumChain, chain}});
   }
 
   const uint32_t slots = uint32_t(frame_uniforms.size());
@@ -46,6 +55,12 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
                                 {gpu::kAcBindingMask, image, VK_NULL_HANDLE, in.mask->view},
                                 {gpu::kAcBindingDebugColour, image, VK_NULL_HANDLE, in.debug_colour->view},
                                 {gpu::kAcBindingDebugDist, image, VK_NULL_HANDLE, in.debug_distance->view},
+                                {gpu::kAcBindingScene, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, in.scene},
+                                {gpu::kAcBindingTarget, image, VK_NULL_HANDLE, in.target->view},
+                                {gpu::kAcBindingChain, image, VK_NULL_HANDLE, in.chain_image->view},
+                                {gpu::kAcBindingHistChainIn, image, VK_NULL_HANDLE, h.chain[parity].view},
+                                {gpu::kAcBindingHistChainOut, image, VK_NULL_HANDLE, h.chain[1 - parity].view},
+                                {gpu::kAcBindingDebugPos, image, VK_NULL_HANDLE, in.debug_position->view},
                             });
     }
   return st;

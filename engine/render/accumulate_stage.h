@@ -16,6 +16,7 @@ namespace ag {
 struct HistoryImages {
   std::array<vk::Image, 2> colour;  // rgba32f: rgb accumulated, a = first-hit distance of the frame that wrote it
   std::array<vk::Image, 2> count;   // r32f: frames accumulated
+  std::array<vk::Image, 2> chain;   // r32ui: the specular chain of the frame that wrote it (1x1 without chains)
 };
 
 struct AccumulateInputs {
@@ -25,6 +26,12 @@ struct AccumulateInputs {
   const vk::Image* mask;
   const vk::Image* debug_colour;  // may be the same as a real target when debug is off (never written)
   const vk::Image* debug_distance;
+  const vk::Image* debug_position;  // where the history was fetched (frame dump)
+  // The specular chains (shared.h kChain*); 1x1 stand-ins without them.
+  bool chain = false;
+  VkBuffer scene = VK_NULL_HANDLE;  // SceneUniforms, the raytrace stage's
+  const vk::Image* target;
+  const vk::Image* chain_image;
 };
 
 // What a frame's accumulate writes besides the history: the mask and the

@@ -29,9 +29,15 @@ gpu::Material to_gpu(const Material& m) {
 
 }  // namespace
 
+bool traces_chain(const Scene& scene, const RenderSettings& s) {
+  return s.accumulate == gpu::kAccumReproject && (s.reproject_flags & gpu::kReprojChain) != 0 &&
+         scene_has_specular(scene);
+}
+
 RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, const RenderSettings& s,
                                     VkDescriptorPool pool, const std::vector<VkBuffer>& frame_uniforms,
-                                    const vk::Image& colour, const vk::Image& distance) {
+                                    const vk::Image& colour, const vk::Image& distance, const vk::Image& target,
+                                    const vk::Image& chain) {
   RaytraceStage st;
   // The loader caps the counts at the block's sizes.
   st.scene = vk::create_host_buffer(ctx, sizeof(gpu::SceneUniforms), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
@@ -67,6 +73,8 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kRtBindingScene
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kRtBindingColour
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kRtBindingDistance
+      VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kRtBindingTarget
+      VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kRtBindingChain
   };
   // Equal passes: the largest divisor of spp within the loop budget.
   const uint32_t max_per_pass =
@@ -86,7 +94,8 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
       {gpu::kSpecSpp, st.samples_per_pass},
       {gpu::kSpecFeatures, (s.generic ? gpu::kFeatureAll : scene_features(scene)) |
                                (s.inject_nonfinite ? gpu::kFeatureInjectNonFinite : 0u) |
-                               (s.light_sampling ? gpu::kFeatureLightSampling : 0u)},
+                               (s.light_sampling ? gpu::kFeatureLightSampling : 0u) |
+                               (traces_chain(scene, s) ? gpu::kFeatureChain : 0u)},
       {gpu::kSpecLightCount, st.light_count},
   };
   st.pipeline = vk::create_compute_pipeline(ctx, "raytrace.comp.spv", bindings, spec, VK_NULL_HANDLE,
@@ -101,6 +110,8 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
                               {gpu::kRtBindingColour, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, colour.view},
                               {gpu::kRtBindingDistance, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE,
                                distance.view},
+                              {gpu::kRtBindingTarget, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, target.view},
+                              {gpu::kRtBindingChain, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, chain.view},
                           });
   }
   return st;

@@ -109,20 +109,27 @@ void Renderer::create_size_dependent() {
   // Resources follow the mode the renderer was made with, so it can switch.
   const bool acc = settings_.accumulate != 0;
   const bool dbg = acc && settings_.debug_outputs;
+  const bool chain = traces_chain(scene_, settings_);
   colour_ = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32G32B32A32_SFLOAT);
   distance_ = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32_SFLOAT);
+  // The specular chain's images; 1x1 stand-ins keep the descriptors valid where
+  // no frame traces chains (no mirror or glass, or the paper's reprojection).
+  target_ = vk::create_storage_image(ctx_, chain ? w : 1, chain ? h : 1, VK_FORMAT_R32G32B32A32_SFLOAT);
+  chain_ = vk::create_storage_image(ctx_, chain ? w : 1, chain ? h : 1, VK_FORMAT_R32_UINT);
   if (acc) {
     // History stays fp32: at alpha 0.01 an fp16 running blend stalls (the
     // increment falls below half an ulp) and biases the mean.
     for (int i = 0; i < 2; ++i) {
       history_.colour[i] = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32G32B32A32_SFLOAT);
       history_.count[i] = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32_SFLOAT);
+      history_.chain[i] = vk::create_storage_image(ctx_, chain ? w : 1, chain ? h : 1, VK_FORMAT_R32_UINT);
     }
     mask_ = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32_UINT);
     // Without the frame dump the shader never writes these; 1x1 stand-ins keep
     // the descriptors valid.
     debug_colour_ = vk::create_storage_image(ctx_, dbg ? w : 1, dbg ? h : 1, VK_FORMAT_R32G32B32A32_SFLOAT);
     debug_distance_ = vk::create_storage_image(ctx_, dbg ? w : 1, dbg ? h : 1, VK_FORMAT_R32_SFLOAT);
+    debug_position_ = vk::create_storage_image(ctx_, dbg ? w : 1, dbg ? h : 1, VK_FORMAT_R32G32B32A32_SFLOAT);
   }
   if (settings_.tonemap) ldr_ = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R8G8B8A8_UNORM);
 
@@ -138,15 +145,18 @@ void Renderer::create_size_dependent() {
   if (dbg) {
     readback_debug_colour_ = vk::create_host_buffer(ctx_, n * 16, dst);
     readback_debug_distance_ = vk::create_host_buffer(ctx_, n * 4, dst);
+    readback_debug_position_ = vk::create_host_buffer(ctx_, n * 16, dst);
   }
   if (settings_.tonemap) readback_ldr_ = vk::create_host_buffer(ctx_, n * 4, dst);
 
   std::vector<VkBuffer> uniform_buffers;
   for (auto& slot : slots_) uniform_buffers.push_back(slot.uniforms.buffer);
-  raytrace_ = create_raytrace_stage(ctx_, scene_, settings_, descriptor_pool_, uniform_buffers, colour_, distance_);
+  raytrace_ = create_raytrace_stage(ctx_, scene_, settings_, descriptor_pool_, uniform_buffers, colour_, distance_,
+                                    target_, chain_);
   if (acc)
     accumulate_ = create_accumulate_stage(ctx_, settings_.accumulate, dbg, descriptor_pool_, uniform_buffers,
-                                          {&colour_, &distance_, &history_, &mask_, &debug_colour_, &debug_distance_});
+                                          {&colour_, &distance_, &history_, &mask_, &debug_colour_, &debug_distance_,
+                                           &debug_position_, chain, raytrace_.scene.buffer, &target_, &chain_});
   if (settings_.tonemap) {
     // Parity p writes history[1 - p]; without accumulation the raw colour.
     std::array<const vk::Image*, kTonemapInputs> inputs = {acc ? &history_.colour[1] : &colour_,
@@ -162,8 +172,9 @@ void Renderer::create_size_dependent() {
   begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
   VK_CHECK(vkBeginCommandBuffer(cmd, &begin));
   std::vector<vk::ImageBarrier> init;
-  for (const vk::Image* img : {&colour_, &distance_, &history_.colour[0], &history_.colour[1], &history_.count[0],
-                               &history_.count[1], &mask_, &debug_colour_, &debug_distance_, &ldr_})
+  for (const vk::Image* img : {&colour_, &distance_, &target_, &chain_, &history_.colour[0], &history_.colour[1],
+                               &history_.count[0], &history_.count[1], &history_.chain[0], &history_.chain[1], &mask_,
+                               &debug_colour_, &debug_distance_, &debug_position_, &ldr_})
     if (img->image)
       init.push_back({img->image, VK_PIPELINE_STAGE_2_NONE, VK_ACCESS_2_NONE, kCompute, kRead | kWrite,
                       VK_IMAGE_LAYOUT_UNDEFINED, kGeneral});
@@ -183,10 +194,11 @@ void Renderer::destroy_size_dependent() {
   destroy(ctx_, accumulate_);
   destroy(ctx_, raytrace_);
   for (vk::Buffer* b : {&readback_raw_, &readback_distance_, &readback_colour_, &readback_ldr_, &readback_mask_, &readback_count_,
-                        &readback_debug_colour_, &readback_debug_distance_})
+                        &readback_debug_colour_, &readback_debug_distance_, &readback_debug_position_})
     vk::destroy(ctx_, *b);
-  for (vk::Image* img : {&ldr_, &debug_distance_, &debug_colour_, &mask_, &history_.count[1],
-                         &history_.count[0], &history_.colour[1], &history_.colour[0], &distance_, &colour_})
+  for (vk::Image* img : {&ldr_, &debug_position_, &debug_distance_, &debug_colour_, &mask_, &history_.chain[1],
+                         &history_.chain[0], &history_.count[1], &history_.count[0], &history_.colour[1],
+                         &history_.colour[0], &chain_, &target_, &distance_, &colour_})
     vk::destroy(ctx_, *img);
   VK_CHECK(vkResetDescriptorPool(ctx_.device, descriptor_pool_, 0));
 }
@@ -242,25 +254,28 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
 
   // Raytrace overwrites colour and distance, which the previous frame's
   // accumulate, tonemap and copies read.
-  vk::ImageBarrier before_raytrace[] = {before_write(colour_), before_write(distance_)};
-  vk::image_barriers(ctx_, cmd, before_raytrace, 2);
+  vk::ImageBarrier before_raytrace[] = {before_write(colour_), before_write(distance_), before_write(target_),
+                                        before_write(chain_)};
+  vk::image_barriers(ctx_, cmd, before_raytrace, 4);
   vk::begin_stage(ctx_, cmd, slot.timer, kStageRaytrace);
   record_raytrace(ctx_, cmd, raytrace_, slot_index, colour_, w, h);
   vk::end_stage(ctx_, cmd, slot.timer, kStageRaytrace);
   slot.recorded[kStageRaytrace] = true;
 
   if (acc) {
-    // Accumulate reads this frame's colour and distance and the history the
-    // previous frame's accumulate wrote; it overwrites the other history pair,
-    // the mask and the debug images, which earlier frames read.
+    // Accumulate reads this frame's colour, distance and chain and the history
+    // the previous frame's accumulate wrote; it overwrites the other history
+    // set, the mask and the debug images, which earlier frames read.
     vk::ImageBarrier before_accumulate[] = {
-        before_read(colour_),           before_read(distance_),
+        before_read(colour_),            before_read(distance_),
+        before_read(target_),            before_read(chain_),
         before_read(history_.colour[p]), before_read(history_.count[p]),
-        before_write(hist_out),         before_write(history_.count[1 - p]),
-        before_write(mask_),            before_write(debug_colour_),
-        before_write(debug_distance_),
+        before_read(history_.chain[p]),  before_write(hist_out),
+        before_write(history_.count[1 - p]), before_write(history_.chain[1 - p]),
+        before_write(mask_),             before_write(debug_colour_),
+        before_write(debug_distance_),   before_write(debug_position_),
     };
-    vk::image_barriers(ctx_, cmd, before_accumulate, 9);
+    vk::image_barriers(ctx_, cmd, before_accumulate, 14);
     vk::begin_stage(ctx_, cmd, slot.timer, kStageAccumulate);
     const AccumulateOutputs outputs = dump ? kAccumWithDebug : readback ? kAccumWithMask : kAccumHistoryOnly;
     record_accumulate(cmd, accumulate_, slot_index, p, still, outputs, w, h);
@@ -293,6 +308,7 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
       if (readback_dump_) {
         copies.push_back({&debug_colour_, &readback_debug_colour_});
         copies.push_back({&debug_distance_, &readback_debug_distance_});
+        copies.push_back({&debug_position_, &readback_debug_position_});
       }
     }
     if (settings_.tonemap) copies.push_back({&ldr_, &readback_ldr_});
@@ -363,6 +379,10 @@ void Renderer::submit_frame(const CameraPose& pose, uint32_t frame_index, bool r
   u.alpha = settings_.alpha;
   u.alpha_floor = settings_.alpha_floor;
   u.reject_threshold = settings_.reject_threshold;
+  u.reproject_flags = settings_.reproject_flags;
+  u.prev_cam_top_left = glm::vec4(prev_basis.top_left, 0.0f);
+  u.prev_cam_horizontal = glm::vec4(prev_basis.horizontal, 0.0f);
+  u.prev_cam_vertical = glm::vec4(prev_basis.vertical, 0.0f);
   const uint32_t prev_frame = previous_frame_.value_or(frame_index);
   u.jitter = glm::vec4(frame_jitter(settings_.seed, frame_index), frame_jitter(settings_.seed, prev_frame));
   std::memcpy(slot.uniforms.mapped, &u, sizeof(u));
@@ -432,6 +452,7 @@ FrameImages Renderer::read_back() const {
     if (readback_dump_) {  // only a dump frame copied them: otherwise they are stale
       copy_out(readback_debug_colour_, out.history, 4 * n);
       copy_out(readback_debug_distance_, out.history_distance, n);
+      copy_out(readback_debug_position_, out.history_position, 4 * n);
     }
   } else {
     out.colour = out.raw;

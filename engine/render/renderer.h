@@ -46,6 +46,8 @@ struct FrameImages {
   std::vector<uint32_t> mask;     // kMask* bits (empty without accumulation)
   std::vector<float> history;     // rgba32f reprojected history (debug outputs only)
   std::vector<float> history_distance;  // its distance (debug outputs only)
+  std::vector<float> history_position;  // rgba32f: xy where it was fetched in the old image, z chain-solver
+                                        // iterations, w its residual; -1 where not reprojected (debug outputs only)
 };
 
 // What presentation adds to a frame (the window): the submit waits for the
@@ -146,10 +148,12 @@ class Renderer {
   vk::Image distance_;  // r32f, raytrace output
   HistoryImages history_;
   vk::Image mask_;      // r32ui, accumulate output
-  vk::Image debug_colour_, debug_distance_;  // reprojected history (1x1 unless debug outputs)
+  vk::Image debug_colour_, debug_distance_, debug_position_;  // reprojected history (1x1 unless debug outputs)
+  vk::Image target_;    // rgba32f, raytrace output: the specular chain's target (1x1 without chains)
+  vk::Image chain_;     // r32ui, raytrace output: the specular chain (1x1 without chains)
   vk::Image ldr_;       // rgba8, tonemap output
   vk::Buffer readback_raw_, readback_distance_, readback_colour_, readback_ldr_, readback_mask_, readback_count_;
-  vk::Buffer readback_debug_colour_, readback_debug_distance_;
+  vk::Buffer readback_debug_colour_, readback_debug_distance_, readback_debug_position_;
 
   RaytraceStage raytrace_;
   AccumulateStage accumulate_;

@@ -24,6 +24,7 @@ struct RenderSettings {
   bool debug_outputs = false;    // keep the reprojected history for the frame dump
   bool inject_nonfinite = false; // debug: raytrace writes NaN / Inf at a pattern of pixels
   bool light_sampling = true;    // next-event estimation with MIS; false: the paper's tracer
+  uint32_t reproject_flags = 1;  // shared.h kReproj*: 0 the paper's method, kReprojChain through mirrors and glass
   uint32_t samples_per_pass = 0; // raytrace samples per dispatch; 0 = automatic (shared.h kLoopBudgetPerPass)
   bool spread_rows = true;       // raytrace workgroups visit the tile rows in a strided order (see raytrace_stage.cpp)
 };

@@ -28,6 +28,18 @@ uint32_t scene_features(const Scene& scene) {
   return f;
 }
 
+bool scene_has_specular(const Scene& scene) {
+  auto specular = [&](uint32_t i) {
+    const Material& m = scene.materials[i];
+    return !m.emissive && ((m.w_metal >= 1.0f && m.fuzz == 0.0f) || m.w_dielectric >= 1.0f);
+  };
+  for (const auto& s : scene.spheres)
+    if (specular(s.material)) return true;
+  for (const auto& p : scene.planes)
+    if (specular(p.material)) return true;
+  return false;
+}
+
 std::string describe_features(uint32_t mask) {
   static const std::pair<uint32_t, const char*> names[] = {
       {gpu::kFeatureDiffuse, "diffuse"},         {gpu::kFeatureMetal, "metal"},

@@ -10,6 +10,9 @@
 namespace ag {
 
 uint32_t scene_features(const Scene& scene);
+// Whether some object is a perfect mirror or clear glass, which a specular
+// chain passes through (shaders/chain.glsl specular_kind, the same rule).
+bool scene_has_specular(const Scene& scene);
 std::string describe_features(uint32_t mask);  // "diffuse metal dielectric ..."
 
 }  // namespace ag

@@ -1,0 +1,79 @@
+// chain.glsl: the deterministic specular chain of a pixel (shared.h kChain*),
+// traced by the raytrace stage from the camera and replayed by the accumulate
+// stage from the previous camera. Needs intersect.glsl, scatter.glsl
+// (fresnel_dielectric) and a uniform block named `scene` (SceneUniforms).
+
+// 1: a perfect mirror (a metal lobe alone, no fuzz); 2: a smooth dielectric (a
+// dielectric lobe alone); 0: anything else (diffuse, glossy, mixtures, lights),
+// where the chain ends. Lobe probabilities are weights divided by their sum,
+// so a single lobe is exactly 1.
+uint specular_kind(Material m) {
+  if ((m.flags & kMatEmissive) != 0u) return 0u;
+  if (m.metal_albedo.a >= 1.0 && m.fuzz == 0.0) return 1u;
+  if (m.absorption.a >= 1.0) return 2u;
+  return 0u;
+}
+
+// The refracted direction through a smooth interface (n faces the incoming
+// ray d); false under total internal reflection. F is Fresnel's reflectance.
+bool chain_refract(vec3 d, vec3 n, bool entering, float ior, out vec3 dir, out float F) {
+  float eta_i = entering ? 1.0 : ior;
+  float eta_t = entering ? ior : 1.0;
+  float cos_i = min(1.0, -dot(d, n));
+  float cos_t;
+  F = fresnel_dielectric(cos_i, eta_i, eta_t, cos_t);
+  float ratio = eta_i / eta_t;
+  dir = normalize(ratio * d + (ratio * cos_i - cos_t) * n);
+  return F < 1.0;
+}
+
+uint chain_code(uint chain, uint vertex) { return (chain >> (kChainBits * vertex)) & ((1u << kChainBits) - 1u); }
+
+// Replays the chain from origin o along unit direction d: each recorded object
+// is intersected in turn (the nearest hit ahead: from inside a sphere its far
+// side) and left the way it was left when the chain was recorded. On return o
+// and d are the last segment's start and direction and len the length so far.
+// False when an object is missed or a refraction has become impossible.
+bool follow_chain(uint chain, inout vec3 o, inout vec3 d, out float len) {
+  len = 0.0;
+  for (uint v = 0u; v < kChainVertices; ++v) {
+    uint code = chain_code(chain, v);
+    uint obj = code & kChainObjectMask;
+    if (obj == 0u) break;
+    float t;
+    vec3 n, p;
+    uint material;
+    float scale;
+    if (obj >= kChainPlane) {
+      vec4 nd = scene.planes[obj - kChainPlane].normal_offset;
+      material = scene.planes[obj - kChainPlane].material;
+      t = intersect_plane(o, d, nd.xyz, nd.w, 0.0, kInfinity);
+      n = nd.xyz;
+      p = o + t * d;
+      scale = max(abs(nd.w), max(max(abs(p.x), abs(p.y)), abs(p.z)));
+    } else {
+      vec4 cr = scene.spheres[obj - 1u].center_radius;
+      material = scene.spheres[obj - 1u].material;
+      t = intersect_sphere(o, d, cr.xyz, cr.w, 0.0, kInfinity);
+      n = normalize(o + t * d - cr.xyz);
+      p = cr.xyz + n * cr.w;
+      scale = max(max(abs(cr.x), abs(cr.y)), abs(cr.z)) + cr.w;
+    }
+    if (t == kInfinity) return false;
+    len += t;
+    bool entering = dot(d, n) < 0.0;
+    vec3 nf = entering ? n : -n;
+    vec3 next;
+    if ((code & kChainReflect) != 0u) {
+      next = reflect(d, nf);
+    } else {
+      float F;
+      if (!chain_refract(d, nf, entering, scene.materials[material].ior, next, F)) return false;
+    }
+    // The spawn offset of raytrace.comp's spawn_origin.
+    float eps = 2e-6 * max(scale, 1e-30);
+    o = p + (dot(next, nf) > 0.0 ? eps : -eps) * nf;
+    d = next;
+  }
+  return true;
+}
