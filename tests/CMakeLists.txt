@@ -25,6 +25,7 @@ gtest_discover_tests(test_render_analytic TEST_PREFIX "validation." DISCOVERY_TI
 afterglow_test(test_scene_loader)
 afterglow_test(test_cli)
 afterglow_test(test_camera)
+afterglow_test(test_chain_reprojection)
 
 # The viewer needs a window build and an X server: Xvfb via xvfb-run.
 find_program(XVFB_RUN xvfb-run)

@@ -390,4 +390,33 @@ TEST_F(Cli, DumpWritesEveryPipelineImage) {
   EXPECT_NE(inj.out.find(", 68 non-finite samples replaced"), std::string::npos) << inj.out;
 }
 
+// The paper scene on an orbit: mirror and glass pixels are reprojected through
+// their chains, and the fallbacks (another chain, no solution) are counted, in
+// the summary line and in the layers, consistently.
+TEST_F(Cli, DumpCountsChainReprojectionAndItsFallbacks) {
+  Result r = run("dump " AFTERGLOW_SOURCE_DIR "/scenes/paper.json --size 160x90 --frames 12 --camera-path orbit:2 --out " +
+                 path("dump"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::string f = path("dump/frame_0012.exr");
+  uint32_t w = 0, h = 0;
+  auto chain = ag::io::read_exr_channel(f, "chain.Y", w, h);
+  auto reason = ag::io::read_exr_channel(f, "reject_reason.Y", w, h);
+  auto moved = ag::io::read_exr_channel(f, "reprojected_offset.X", w, h);
+  auto iterations = ag::io::read_exr_channel(f, "chain_solver.iterations", w, h);
+  size_t chained = 0, mismatch = 0, unsolved = 0, solved_in_few = 0;
+  for (size_t i = 0; i < chain.size(); ++i) {
+    chained += chain[i] > 0;
+    mismatch += reason[i] == 4;
+    unsolved += reason[i] == 5;
+    solved_in_few += chain[i] > 0 && reason[i] == 0 && iterations[i] >= 1 && iterations[i] <= 6 && std::isfinite(moved[i]);
+  }
+  EXPECT_GT(chained, 1000u) << "the mirror and the glass sphere";
+  EXPECT_GT(solved_in_few, chained * 9 / 10);
+  EXPECT_LT(mismatch + unsolved, chained / 20) << "fallbacks are rare on a slow orbit";
+  char expect[160];
+  std::snprintf(expect, sizeof(expect), "%zu reprojected through a specular chain, of which %zu found another chain and %zu",
+                chained, mismatch, unsolved);
+  EXPECT_NE(r.out.find(expect), std::string::npos) << r.out << "\nexpected: " << expect;
+}
+
 }  // namespace

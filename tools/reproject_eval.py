@@ -31,7 +31,7 @@ def main():
     ap.add_argument("--ref-spp", type=int, default=4096)
     ap.add_argument("--alpha", default="0.1")
     ap.add_argument("--variants", default="none,plain,paper,chain",
-                    help="none, plain, or a --reproject value")
+                    help="none, plain, reproject (the default variant), or a --reproject value")
     ap.add_argument("--extra", default="", help="more render arguments for every variant")
     ap.add_argument("--cache", default=os.path.join(report.ROOT, "out", "reference-cache"))
     a = ap.parse_args()
@@ -57,7 +57,8 @@ def main():
         base_err = None
         for v in a.variants.split(","):
             mode = v if v in ("none", "plain") else "reproject"
-            extra = a.extra.split() + ([] if mode != "reproject" else ["--reproject", v])
+            # "reproject": the binary's default variant (no --reproject flag)
+            extra = a.extra.split() + ([] if v in ("none", "plain", "reproject") else ["--reproject", v])
             engine_args = extra
             images = sequence(engine, scene_path, path, a.frames, a.size, mode, a.alpha, engine_args)
             err = np.zeros(3)
