@@ -20,6 +20,9 @@ layout(constant_id = kSpecAccumMode) const uint kMode = kAccumReproject;
 layout(constant_id = kSpecAccumDebug) const uint kDebug = 0;
 layout(constant_id = kSpecAccumMask) const uint kWriteMask = 1;
 layout(constant_id = kSpecAccumChain) const uint kChain = 0;
+layout(constant_id = kSpecAccumColour) const uint kColour = 0;
+bool colour_test(uint bit) { return (kColour & bit) != 0u; }
+bool fast_history() { return (kColour & (kReprojClip | kReprojClamp)) != 0u; }
 
 layout(std140, binding = kAcBindingFrame) uniform FrameBlock { FrameUniforms u; };
 layout(binding = kAcBindingColour, rgba32f) uniform readonly image2D in_colour;
@@ -37,6 +40,8 @@ layout(binding = kAcBindingChain, r32ui) uniform readonly uimage2D in_chain;
 layout(binding = kAcBindingHistChainIn, r32ui) uniform readonly uimage2D hist_chain_in;
 layout(binding = kAcBindingHistChainOut, r32ui) uniform writeonly uimage2D hist_chain_out;
 layout(binding = kAcBindingDebugPos, rgba32f) uniform writeonly image2D debug_pos;
+layout(binding = kAcBindingFastIn, rgba32f) uniform readonly image2D fast_in;
+layout(binding = kAcBindingFastOut, rgba32f) uniform writeonly image2D fast_out;
 
 #include "random.glsl"
 #include "intersect.glsl"
@@ -55,6 +60,7 @@ struct History {
   float distance; // history distance at the reprojected position (debug view)
   bool valid;
   vec4 where;     // debug view: xy the old image position, z solver iterations, w its residual
+  vec4 fast;      // the short history at the same place (with the colour tests)
 };
 
 // With chains, the history's path length also carries a tag of its chain in
@@ -130,7 +136,7 @@ bool solve_chain(inout vec2 x, uint chain, vec3 c_old, vec3 q, bool q_sky, out f
 // the previous camera, so positions far from the origin keep their precision.
 // t is the first-hit distance, target and chain this frame's (shared.h kChain*).
 History reproject(ivec2 pix, float t, vec4 target, uint chain, inout uint mask) {
-  History h = History(vec3(0.0), 0.0, 0.0, false, vec4(-1.0));
+  History h = History(vec3(0.0), 0.0, 0.0, false, vec4(-1.0), vec4(0.0));
   vec2 size = vec2(u.width, u.height);
   // The exact ray sample 0 traced, so P is the point whose distance we have.
   vec2 ndc = (vec2(pix) + u.jitter.xy) / size * 2.0 - 1.0;
@@ -206,6 +212,7 @@ History reproject(ivec2 pix, float t, vec4 target, uint chain, inout uint mask) 
                                          (kChain == 0u || tag_of(t_k) == tag));
     float w = same ? tap_w[k] : 0.0;
     h.colour += w * taps[k].rgb;
+    if (fast_history()) h.fast += w * imageLoad(fast_in, tap_xy[k]);
     h.distance += w > 0.0 ? w * t_k : 0.0;
     weight_sum += w;
     if (w > best_w) {
@@ -226,6 +233,7 @@ History reproject(ivec2 pix, float t, vec4 target, uint chain, inout uint mask) 
     return h;
   }
   h.colour /= weight_sum;
+  h.fast /= weight_sum;
   h.distance = sky ? kInfinity : h.distance / weight_sum;
   h.valid = true;
   return h;
@@ -233,7 +241,43 @@ History reproject(ivec2 pix, float t, vec4 target, uint chain, inout uint mask) 
 
 History same_pixel(ivec2 pix) {
   vec4 c = imageLoad(hist_in, pix);
-  return History(c.rgb, imageLoad(count_in, pix).r, c.a, true, vec4(vec2(pix) + u.jitter.zw, 0.0, 0.0));
+  vec4 fast = fast_history() ? imageLoad(fast_in, pix) : vec4(0.0);
+  return History(c.rgb, imageLoad(count_in, pix).r, c.a, true, vec4(vec2(pix) + u.jitter.zw, 0.0, 0.0), fast);
+}
+
+// YCoCg: luma and two chroma axes, in which a box follows colours better
+// than in RGB (Karis, "High quality temporal supersampling", 2014).
+vec3 to_ycocg(vec3 c) { return vec3(0.25 * c.r + 0.5 * c.g + 0.25 * c.b, 0.5 * c.r - 0.5 * c.b, -0.25 * c.r + 0.5 * c.g - 0.25 * c.b); }
+vec3 from_ycocg(vec3 y) { return vec3(y.x + y.y - y.z, y.x + y.z, y.x - y.y - y.z); }
+
+// The history clipped to the box mean +- gamma sigma about a mean (YCoCg):
+// what geometry cannot catch (a highlight that moved over a surface) leaves
+// the history outside the box of what the pixel shows now. The box is clipped
+// toward its centre along the line from it, so the history's hue survives.
+vec3 clip_to_box(vec3 history, vec3 mean, float sigma) {
+  vec3 hy = to_ycocg(history), my = to_ycocg(mean);
+  vec3 half_box = vec3(u.colour_test.x * sigma) + 1e-4 * max(my.x, 1e-4);
+  vec3 off = hy - my;
+  vec3 ratio = abs(off) / half_box;
+  float m = max(ratio.x, max(ratio.y, ratio.z));
+  return m > 1.0 ? from_ycocg(my + off / m) : history;
+}
+
+// This frame's 3x3 neighbourhood: mean and luma sigma (kReprojNeighbourhood).
+vec4 neighbourhood(ivec2 pix) {
+  vec3 sum = vec3(0.0);
+  float sum2 = 0.0;
+  for (int dy = -1; dy <= 1; ++dy)
+    for (int dx = -1; dx <= 1; ++dx) {
+      vec3 c = imageLoad(in_colour, clamp(pix + ivec2(dx, dy), ivec2(0), ivec2(u.width, u.height) - 1)).rgb;
+      c = is_finite3(c) ? c : vec3(0.0);
+      sum += c;
+      float y = to_ycocg(c).x;
+      sum2 += y * y;
+    }
+  vec3 mean = sum / 9.0;
+  float my = to_ycocg(mean).x;
+  return vec4(mean, sqrt(max(0.0, sum2 / 9.0 - my * my)));
 }
 
 void accumulate_pixel(ivec2 pix) {
@@ -245,7 +289,7 @@ void accumulate_pixel(ivec2 pix) {
   uint chain = kChain != 0u ? imageLoad(in_chain, pix).r : 0u;
   uint mask = 0u;
 
-  History h = History(vec3(0.0), 0.0, 0.0, false, vec4(-1.0));
+  History h = History(vec3(0.0), 0.0, 0.0, false, vec4(-1.0), vec4(0.0));
   if (u.history_valid == 0u) {
     mask |= kMaskReset;
   } else {
@@ -259,20 +303,46 @@ void accumulate_pixel(ivec2 pix) {
   float a = u.alpha > 0.0 ? u.alpha : 1.0 / (n + 1.0);
   if (u.alpha <= 0.0 && u.camera_still == 0u) a = max(a, u.alpha_floor);
 
+  // The colour tests, on frames that reproject (a moving camera; a still
+  // camera takes the plain pipeline, so a converged still image is untouched).
+  vec3 c_long = c;
+  bool finite = is_finite3(c);
+  float y_new = to_ycocg(c).x;
+  if (kMode == kAccumReproject && h.valid && finite) {
+    bool trusted = n >= u.colour_test.w;
+    float fast_y = to_ycocg(h.fast.rgb).x;
+    float sigma = sqrt(max(0.0, h.fast.a - fast_y * fast_y));
+    if (colour_test(kReprojClip) && trusted) h.colour = clip_to_box(h.colour, h.fast.rgb, sigma);
+    if (colour_test(kReprojNeighbourhood)) {
+      vec4 nb = neighbourhood(pix);
+      h.colour = clip_to_box(h.colour, nb.rgb, nb.a);
+    }
+    // A firefly (a caustic path of one sample) would stay for about 1/alpha
+    // frames: the long history takes it clamped to k times the short
+    // history's luma. The short history itself takes it whole.
+    float limit = u.colour_test.y * max(fast_y, 1e-4);
+    if (colour_test(kReprojClamp) && trusted && y_new > limit) c_long = c * (limit / y_new);
+  }
+
   vec3 result;
   float count;
-  if (!is_finite3(c)) {
+  vec4 fast = vec4(c, y_new * y_new);
+  if (!finite) {
     // A NaN or Inf sample never enters the history: keep the history as it was.
     mask |= kMaskNanReplaced;
     result = h.valid ? h.colour : vec3(0.0);
     count = n;
+    fast = h.valid ? h.fast : vec4(0.0);
   } else if (h.valid) {
-    result = mix(h.colour, c, a);
+    result = mix(h.colour, c_long, a);
     count = n + 1.0;
+    // The short history: the running mean for its first frames, then the fixed weight.
+    fast = mix(h.fast, fast, max(1.0 / (n + 1.0), u.colour_test.z));
   } else {
     result = c;
     count = 1.0;
   }
+  if (fast_history()) imageStore(fast_out, pix, fast);
   imageStore(hist_out, pix, vec4(result, kChain != 0u ? tagged(target.w, chain) : target.w));
   if (kChain != 0u) imageStore(hist_chain_out, pix, uvec4(chain));
   imageStore(count_out, pix, vec4(count));

@@ -94,6 +94,8 @@ AG_CONST kAcBindingTarget = 11;      // rgba32f, this frame's chain target Q and
 AG_CONST kAcBindingChain = 12;       // r32ui, this frame's chain, read
 AG_CONST kAcBindingHistChainIn = 13; // r32ui, the chain of the previous history, read
 AG_CONST kAcBindingHistChainOut = 14;// r32ui, this frame's chain into the new history, written
+AG_CONST kAcBindingFastIn = 16;      // rgba32f, the short ("fast") history: rgb mean, a mean of Y^2 (YCoCg luma), read
+AG_CONST kAcBindingFastOut = 17;     // rgba32f, the short history, written
 AG_CONST kAcBindingDebugPos = 15;    // rgba32f, where the history was fetched: xy old image position, z solver iterations, w residual (frame dump only)
 
 // Each accumulate invocation handles a row of pixels: lavapipe pays a fixed
@@ -105,6 +107,7 @@ AG_CONST kSpecAccumMode = 0;   // kAccumPlain or kAccumReproject
 AG_CONST kSpecAccumDebug = 1;  // 1: also write the reprojected history (frame dump)
 AG_CONST kSpecAccumMask = 2;   // 1: write the mask (on frames that read it back: the store costs ~5 ms at 720p)
 AG_CONST kSpecAccumChain = 3;  // 1: the scene has specular chains and the variant reprojects them
+AG_CONST kSpecAccumColour = 4; // kReprojClip | kReprojClamp | kReprojNeighbourhood bits: the colour tests compiled in
 
 AG_CONST kAccumNone = 0u;       // the stage is not recorded
 AG_CONST kAccumPlain = 1u;      // blend with the history at the same pixel
@@ -122,6 +125,10 @@ AG_CONST kMaskSolveFailed = 128u;   // rejected: the old position through the ch
 
 // Reprojection variants (FrameUniforms.reproject_flags): the paper's method is 0.
 AG_CONST kReprojChain = 1u;  // reproject what a mirror or glass pixel shows, through its chain
+AG_CONST kReprojClip = 2u;   // clip the history to the short history's mean +- gamma sigma (YCoCg)
+AG_CONST kReprojClamp = 4u;  // clamp a new sample's luminance to k times the short history's
+AG_CONST kReprojNeighbourhood = 8u;  // for comparison: clip to this frame's 3x3 neighbourhood mean +- gamma sigma
+AG_CONST kReprojColourTests = 14u;   // the bits that need the short history or the neighbourhood
 
 // Descriptor set 0 of the tonemap stage.
 AG_CONST kTmBindingFrame = 0;     // uniform FrameUniforms
@@ -241,6 +248,10 @@ struct FrameUniforms {
   vec4 prev_cam_top_left;
   vec4 prev_cam_horizontal;
   vec4 prev_cam_vertical;
+  // The colour tests: x gamma (clip box half-width in sigmas), y k (firefly
+  // clamp), z the short history's blend weight, w the age (frames) from which
+  // the short history's statistics are trusted.
+  vec4 colour_test;
 };
 
 #ifdef __cplusplus
@@ -248,7 +259,7 @@ static_assert(sizeof(RaytracePass) == 16);
 static_assert(sizeof(Sphere) == 32);
 static_assert(sizeof(Plane) == 32);
 static_assert(sizeof(Material) == 96);
-static_assert(sizeof(FrameUniforms) == 128 + 16 * 14);
+static_assert(sizeof(FrameUniforms) == 128 + 16 * 15);
 static_assert(sizeof(Light) == 48);
 static_assert(sizeof(SceneUniforms) <= 16384);
 }  // namespace ag::gpu

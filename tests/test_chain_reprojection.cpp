@@ -11,6 +11,7 @@
 
 #include "render_helpers.h"
 #include "scene/features.h"
+#include "camera/camera_path.h"
 #include "shared.h"
 
 namespace ag::test {
@@ -398,6 +399,26 @@ TEST(ChainReprojection, PaperVariantAndScenesWithoutMirrorsTraceNoChain) {
   s.reproject_flags = gpu::kReprojChain;
   s.accumulate = gpu::kAccumPlain;
   EXPECT_FALSE(traces_chain(paper, s));
+}
+
+// The colour tests (+clip, +clamp) act only on frames that reproject: on a still
+// camera every variant accumulates the same bytes, so the converged still image
+// is the one of the paper's method.
+TEST(ChainReprojection, StillCameraGivesTheSameBytesWithEveryVariant) {
+  Scene scene = load_scene(AFTERGLOW_SOURCE_DIR "/scenes/paper.json");
+  std::vector<float> first;
+  for (uint32_t flags : {0u, gpu::kReprojChain, gpu::kReprojChain | gpu::kReprojClip | gpu::kReprojClamp,
+                         gpu::kReprojChain | gpu::kReprojNeighbourhood}) {
+    RenderSettings s = make_settings(48, 27, 1, 8, gpu::kAccumReproject, 0.0f);
+    s.reproject_flags = flags;
+    std::vector<float> out;
+    render_sequence(scene, s, parse_camera_path("static"), 12, {11},
+                    [&](uint32_t, const FrameImages& img) { out = img.colour; });
+    if (first.empty())
+      first = out;
+    else
+      EXPECT_EQ(out, first) << "variant " << flags;
+  }
 }
 
 }  // namespace

@@ -393,6 +393,17 @@ TEST_F(Cli, DumpWritesEveryPipelineImage) {
 // The paper scene on an orbit: mirror and glass pixels are reprojected through
 // their chains, and the fallbacks (another chain, no solution) are counted, in
 // the summary line and in the layers, consistently.
+TEST_F(Cli, BadReprojectVariants) {
+  std::string scene = write("scene.json", kScene);
+  for (const char* v : {"chains", "chain+", "chain+clip+clip", "+clip", "paper+fast", ""})
+    expect_bad_input("render " + scene + " --frames 2 --reproject '" + v + "' --out " + path("o.exr"), {"--reproject"});
+  expect_bad_input("render " + scene + " --frames 2 --clamp-k 0.5 --out " + path("o.exr"), {"--clamp-k"});
+  expect_bad_input("render " + scene + " --frames 2 --clip-gamma 0 --out " + path("o.exr"), {"--clip-gamma"});
+  Result ok = run("render " + scene + " --size 16x9 --frames 3 --camera-path orbit:2 --reproject paper+clip+clamp --out " +
+                  path("o.exr"));
+  EXPECT_EQ(ok.code, 0) << ok.err;
+}
+
 TEST_F(Cli, DumpCountsChainReprojectionAndItsFallbacks) {
   Result r = run("dump " AFTERGLOW_SOURCE_DIR "/scenes/paper.json --size 160x90 --frames 12 --camera-path orbit:2 --out " +
                  path("dump"));

@@ -31,6 +31,8 @@ void add_render_flags(CLI::App* cmd, RenderFlags& f) {
   cmd->add_option("--reproject", f.reproject,
                   "paper: the paper's reprojection by the first hit; chain: mirror and glass pixels are reprojected "
                   "by what they show, through their specular chain (default; docs/reprojection.md)");
+  cmd->add_option("--clip-gamma", f.clip_gamma, "+clip: the box's half-width in sigmas of the short history (default 1.5)");
+  cmd->add_option("--clamp-k", f.clamp_k, "+clamp: a new sample's luma at most k times the short history's (default 8)");
   cmd->add_option("--samples-per-pass", f.samples_per_pass,
                   "raytrace samples per dispatch (default 0: automatic, at most 32768 loop iterations per pixel)");
   cmd->add_option("--tile-order", f.tile_order,
@@ -52,9 +54,26 @@ const char* accumulate_name(uint32_t mode) {
 }
 
 uint32_t parse_reproject(const std::string& flag, const std::string& v) {
-  if (v == "paper") return 0u;
-  if (v == "chain") return gpu::kReprojChain;
-  throw InputError(flag + ": expected paper or chain, got \"" + v + "\"");
+  const std::string expected = ": expected paper or chain, then any of +clip, +clamp, +nclip (e.g. chain+clip+clamp), got \"";
+  std::vector<std::string> parts;
+  for (size_t start = 0;;) {
+    size_t plus = v.find('+', start);
+    parts.push_back(v.substr(start, plus == std::string::npos ? std::string::npos : plus - start));
+    if (plus == std::string::npos) break;
+    start = plus + 1;
+  }
+  uint32_t flags = 0;
+  if (parts[0] == "chain")
+    flags = gpu::kReprojChain;
+  else if (parts[0] != "paper")
+    throw InputError(flag + expected + v + "\"");
+  for (size_t i = 1; i < parts.size(); ++i) {
+    const uint32_t bit = parts[i] == "clip" ? gpu::kReprojClip : parts[i] == "clamp" ? gpu::kReprojClamp
+                         : parts[i] == "nclip" ? gpu::kReprojNeighbourhood : 0u;
+    if (!bit || (flags & bit)) throw InputError(flag + expected + v + "\"");
+    flags |= bit;
+  }
+  return flags;
 }
 
 float parse_alpha(const std::string& flag, const std::string& v) {
@@ -133,6 +152,10 @@ Job make_job(const RenderFlags& f) {
   s.light_sampling = f.light_sampling == "on";
   s.samples_per_pass = f.samples_per_pass;
   s.reproject_flags = parse_reproject("--reproject", f.reproject);
+  if (!(f.clip_gamma > 0.0f) || !std::isfinite(f.clip_gamma)) throw InputError("--clip-gamma: must be a positive number");
+  if (!(f.clamp_k >= 1.0f) || !std::isfinite(f.clamp_k)) throw InputError("--clamp-k: must be a number >= 1");
+  s.clip_gamma = f.clip_gamma;
+  s.clamp_k = f.clamp_k;
   if (f.tile_order != "spread" && f.tile_order != "linear")
     throw InputError("--tile-order: expected spread or linear, got \"" + f.tile_order + "\"");
   s.spread_rows = f.tile_order == "spread";

@@ -29,6 +29,7 @@ struct RenderFlags {
   std::string light_sampling = "on";
   uint32_t samples_per_pass = 0;
   std::string reproject = "chain";
+  float clip_gamma = 1.5f, clamp_k = 8.0f;
   std::string tile_order = "spread";
   DeviceFlags device;
 };

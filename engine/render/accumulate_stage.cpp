@@ -20,6 +20,7 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
       image, image,                       // target, chain
       image, image,                       // history chain in, out
       image,                              // debug position
+      image, image,                       // short history in, out
   };
   for (uint32_t v = 0; v < 3; ++v) {
     if (v == kAccumWithDebug && !debug) break;
@@ -29,13 +30,15 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
                                               {{gpu::kSpecAccumMode, gpu::kAccumPlain},
                                                {gpu::kSpecAccumDebug, dbg},
                                                {gpu::kSpecAccumMask, mask},
-                                               {gpu::kSpecAccumChain, chain}});
+                                               {gpu::kSpecAccumChain, chain},
+                                               {gpu::kSpecAccumColour, in.colour_tests}});
     if (mode == gpu::kAccumReproject)
       st.reproject[v] = vk::create_compute_pipeline(ctx, "accumulate.comp.spv", bindings,
                                                     {{gpu::kSpecAccumMode, gpu::kAccumReproject},
                                                      {gpu::kSpecAccumDebug, dbg},
                                                      {gpu::kSpecAccumMask, mask},
-                                                     {gpu::kSpecAccumChain, chain}});
+                                                     {gpu::kSpecAccumChain, chain},
+                                                     {gpu::kSpecAccumColour, in.colour_tests}});
   }
 
   const uint32_t slots = uint32_t(frame_uniforms.size());
@@ -61,6 +64,8 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
                                 {gpu::kAcBindingHistChainIn, image, VK_NULL_HANDLE, h.chain[parity].view},
                                 {gpu::kAcBindingHistChainOut, image, VK_NULL_HANDLE, h.chain[1 - parity].view},
                                 {gpu::kAcBindingDebugPos, image, VK_NULL_HANDLE, in.debug_position->view},
+                                {gpu::kAcBindingFastIn, image, VK_NULL_HANDLE, h.fast[parity].view},
+                                {gpu::kAcBindingFastOut, image, VK_NULL_HANDLE, h.fast[1 - parity].view},
                             });
     }
   return st;

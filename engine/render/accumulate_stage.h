@@ -17,6 +17,7 @@ struct HistoryImages {
   std::array<vk::Image, 2> colour;  // rgba32f: rgb accumulated, a = first-hit distance of the frame that wrote it
   std::array<vk::Image, 2> count;   // r32f: frames accumulated
   std::array<vk::Image, 2> chain;   // r32ui: the specular chain of the frame that wrote it (1x1 without chains)
+  std::array<vk::Image, 2> fast;    // rgba32f: the short history, rgb mean, a mean luma^2 (1x1 without colour tests)
 };
 
 struct AccumulateInputs {
@@ -29,6 +30,7 @@ struct AccumulateInputs {
   const vk::Image* debug_position;  // where the history was fetched (frame dump)
   // The specular chains (shared.h kChain*); 1x1 stand-ins without them.
   bool chain = false;
+  uint32_t colour_tests = 0;  // shared.h kReprojClip | kReprojClamp | kReprojNeighbourhood
   VkBuffer scene = VK_NULL_HANDLE;  // SceneUniforms, the raytrace stage's
   const vk::Image* target;
   const vk::Image* chain_image;

@@ -110,6 +110,9 @@ void Renderer::create_size_dependent() {
   const bool acc = settings_.accumulate != 0;
   const bool dbg = acc && settings_.debug_outputs;
   const bool chain = traces_chain(scene_, settings_);
+  const uint32_t colour_tests =
+      settings_.accumulate == gpu::kAccumReproject ? settings_.reproject_flags & gpu::kReprojColourTests : 0u;
+  const bool fast = (colour_tests & (gpu::kReprojClip | gpu::kReprojClamp)) != 0;
   colour_ = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32G32B32A32_SFLOAT);
   distance_ = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32_SFLOAT);
   // The specular chain's images; 1x1 stand-ins keep the descriptors valid where
@@ -123,6 +126,7 @@ void Renderer::create_size_dependent() {
       history_.colour[i] = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32G32B32A32_SFLOAT);
       history_.count[i] = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32_SFLOAT);
       history_.chain[i] = vk::create_storage_image(ctx_, chain ? w : 1, chain ? h : 1, VK_FORMAT_R32_UINT);
+      history_.fast[i] = vk::create_storage_image(ctx_, fast ? w : 1, fast ? h : 1, VK_FORMAT_R32G32B32A32_SFLOAT);
     }
     mask_ = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32_UINT);
     // Without the frame dump the shader never writes these; 1x1 stand-ins keep
@@ -156,7 +160,8 @@ void Renderer::create_size_dependent() {
   if (acc)
     accumulate_ = create_accumulate_stage(ctx_, settings_.accumulate, dbg, descriptor_pool_, uniform_buffers,
                                           {&colour_, &distance_, &history_, &mask_, &debug_colour_, &debug_distance_,
-                                           &debug_position_, chain, raytrace_.scene.buffer, &target_, &chain_});
+                                           &debug_position_, chain, colour_tests, raytrace_.scene.buffer, &target_,
+                                           &chain_});
   if (settings_.tonemap) {
     // Parity p writes history[1 - p]; without accumulation the raw colour.
     std::array<const vk::Image*, kTonemapInputs> inputs = {acc ? &history_.colour[1] : &colour_,
@@ -173,7 +178,8 @@ void Renderer::create_size_dependent() {
   VK_CHECK(vkBeginCommandBuffer(cmd, &begin));
   std::vector<vk::ImageBarrier> init;
   for (const vk::Image* img : {&colour_, &distance_, &target_, &chain_, &history_.colour[0], &history_.colour[1],
-                               &history_.count[0], &history_.count[1], &history_.chain[0], &history_.chain[1], &mask_,
+                               &history_.count[0], &history_.count[1], &history_.chain[0], &history_.chain[1],
+                               &history_.fast[0], &history_.fast[1], &mask_,
                                &debug_colour_, &debug_distance_, &debug_position_, &ldr_})
     if (img->image)
       init.push_back({img->image, VK_PIPELINE_STAGE_2_NONE, VK_ACCESS_2_NONE, kCompute, kRead | kWrite,
@@ -196,7 +202,8 @@ void Renderer::destroy_size_dependent() {
   for (vk::Buffer* b : {&readback_raw_, &readback_distance_, &readback_colour_, &readback_ldr_, &readback_mask_, &readback_count_,
                         &readback_debug_colour_, &readback_debug_distance_, &readback_debug_position_})
     vk::destroy(ctx_, *b);
-  for (vk::Image* img : {&ldr_, &debug_position_, &debug_distance_, &debug_colour_, &mask_, &history_.chain[1],
+  for (vk::Image* img : {&ldr_, &debug_position_, &debug_distance_, &debug_colour_, &mask_, &history_.fast[1],
+                         &history_.fast[0], &history_.chain[1],
                          &history_.chain[0], &history_.count[1], &history_.count[0], &history_.colour[1],
                          &history_.colour[0], &chain_, &target_, &distance_, &colour_})
     vk::destroy(ctx_, *img);
@@ -270,12 +277,13 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
         before_read(colour_),            before_read(distance_),
         before_read(target_),            before_read(chain_),
         before_read(history_.colour[p]), before_read(history_.count[p]),
-        before_read(history_.chain[p]),  before_write(hist_out),
-        before_write(history_.count[1 - p]), before_write(history_.chain[1 - p]),
+        before_read(history_.chain[p]),  before_read(history_.fast[p]),
+        before_write(hist_out),          before_write(history_.count[1 - p]),
+        before_write(history_.chain[1 - p]), before_write(history_.fast[1 - p]),
         before_write(mask_),             before_write(debug_colour_),
         before_write(debug_distance_),   before_write(debug_position_),
     };
-    vk::image_barriers(ctx_, cmd, before_accumulate, 14);
+    vk::image_barriers(ctx_, cmd, before_accumulate, 16);
     vk::begin_stage(ctx_, cmd, slot.timer, kStageAccumulate);
     const AccumulateOutputs outputs = dump ? kAccumWithDebug : readback ? kAccumWithMask : kAccumHistoryOnly;
     record_accumulate(cmd, accumulate_, slot_index, p, still, outputs, w, h);
@@ -383,6 +391,7 @@ void Renderer::submit_frame(const CameraPose& pose, uint32_t frame_index, bool r
   u.prev_cam_top_left = glm::vec4(prev_basis.top_left, 0.0f);
   u.prev_cam_horizontal = glm::vec4(prev_basis.horizontal, 0.0f);
   u.prev_cam_vertical = glm::vec4(prev_basis.vertical, 0.0f);
+  u.colour_test = glm::vec4(settings_.clip_gamma, settings_.clamp_k, settings_.fast_alpha, settings_.fast_trusted);
   const uint32_t prev_frame = previous_frame_.value_or(frame_index);
   u.jitter = glm::vec4(frame_jitter(settings_.seed, frame_index), frame_jitter(settings_.seed, prev_frame));
   std::memcpy(slot.uniforms.mapped, &u, sizeof(u));

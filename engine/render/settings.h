@@ -25,6 +25,10 @@ struct RenderSettings {
   bool inject_nonfinite = false; // debug: raytrace writes NaN / Inf at a pattern of pixels
   bool light_sampling = true;    // next-event estimation with MIS; false: the paper's tracer
   uint32_t reproject_flags = 1;  // shared.h kReproj*: 0 the paper's method, kReprojChain through mirrors and glass
+  float clip_gamma = 1.5f;       // kReprojClip: the box's half-width in sigmas of the short history
+  float clamp_k = 8.0f;          // kReprojClamp: a new sample's luma at most k times the short history's
+  float fast_alpha = 0.2f;       // the short history's blend weight (about 5 frames)
+  float fast_trusted = 4.0f;     // frames of history before the short history's statistics are used
   uint32_t samples_per_pass = 0; // raytrace samples per dispatch; 0 = automatic (shared.h kLoopBudgetPerPass)
   bool spread_rows = true;       // raytrace workgroups visit the tile rows in a strided order (see raytrace_stage.cpp)
 };

@@ -1,15 +1,16 @@
 #include "vk/barrier.h"
 
-#include <cassert>
+#include <stdexcept>
 
 #include "vk/context.h"
 
 namespace ag::vk {
 
 void image_barriers(const Context& ctx, VkCommandBuffer cmd, const ImageBarrier* barriers, uint32_t count) {
-  // A fixed array: this runs every frame and should not allocate.
-  constexpr uint32_t kMax = 16;
-  assert(count <= kMax);
+  // A fixed array: this runs every frame and should not allocate. Checked in
+  // release builds too: an overflow would write past the stack array.
+  constexpr uint32_t kMax = 32;
+  if (count > kMax) throw std::logic_error("image_barriers: more than 32 barriers in one call");
   VkImageMemoryBarrier2 b[kMax];
   for (uint32_t i = 0; i < count; ++i) {
     b[i] = VkImageMemoryBarrier2{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER_2};
