@@ -98,7 +98,9 @@ vec3 chain_residual(vec2 x, uint chain, vec3 c_old, vec3 q, bool q_sky, out floa
 
 // Gauss-Newton in the old image from the guess x: the residual is a smooth
 // function of x wherever the chain holds, and zero at the old pixel that saw Q
-// through it. The Jacobian by forward differences (2 more replays a step).
+// through it. The Jacobian by forward differences (2 more replays), computed
+// on the first step and refreshed on the third only (a chord method: near the
+// solution the Jacobian hardly changes, and each replay costs).
 // True when it converged: the last step under 1e-3 px and the residual, as an
 // angle seen from the last vertex, under kSolveTolerance.
 const uint kSolveIterations = 6u;
@@ -107,16 +109,25 @@ const float kSolveTolerance = 1e-4;  // rad, about a tenth of a pixel at 720p an
 const float kSolveMaxMove = 8.0;     // px per step: a damped step stays in the chain's basin
 bool solve_chain(inout vec2 x, uint chain, vec3 c_old, vec3 q, bool q_sky, out float len, out vec2 stats) {
   stats = vec2(0.0);
+  vec3 jx = vec3(0.0), jy = vec3(0.0);
+  float a = 0.0, b = 0.0, c = 0.0, det = 0.0;
   for (uint it = 0u; it < kSolveIterations; ++it) {
-    bool ok0, okx, oky;
-    float l0, lx, ly;
+    bool ok0;
+    float l0;
     vec3 r = chain_residual(x, chain, c_old, q, q_sky, l0, ok0);
-    vec3 jx = (chain_residual(x + vec2(kSolveStep, 0.0), chain, c_old, q, q_sky, lx, okx) - r) / kSolveStep;
-    vec3 jy = (chain_residual(x + vec2(0.0, kSolveStep), chain, c_old, q, q_sky, ly, oky) - r) / kSolveStep;
-    if (!(ok0 && okx && oky)) return false;
-    float a = dot(jx, jx), b = dot(jx, jy), c = dot(jy, jy);
-    float det = a * c - b * b;
-    if (!(det > 0.0)) return false;
+    if (!ok0) return false;
+    if (it == 0u || it == 2u) {
+      bool okx, oky;
+      float lx, ly;
+      jx = (chain_residual(x + vec2(kSolveStep, 0.0), chain, c_old, q, q_sky, lx, okx) - r) / kSolveStep;
+      jy = (chain_residual(x + vec2(0.0, kSolveStep), chain, c_old, q, q_sky, ly, oky) - r) / kSolveStep;
+      if (!(okx && oky)) return false;
+      a = dot(jx, jx);
+      b = dot(jx, jy);
+      c = dot(jy, jy);
+      det = a * c - b * b;
+      if (!(det > 0.0)) return false;
+    }
     vec2 g = vec2(dot(jx, r), dot(jy, r));
     vec2 step = -vec2(c * g.x - b * g.y, a * g.y - b * g.x) / det;
     float moved = length(step);
@@ -282,11 +293,14 @@ vec4 neighbourhood(ivec2 pix) {
 
 void accumulate_pixel(ivec2 pix) {
   vec3 c = imageLoad(in_colour, pix).rgb;
-  float t = imageLoad(in_distance, pix).r;
   // With chains the history keeps the length of the path to what the pixel
-  // shows (the first-hit distance where there is no specular vertex).
-  vec4 target = kChain != 0u ? imageLoad(in_target, pix) : vec4(0.0, 0.0, 0.0, t);
+  // shows, which is the first-hit distance where there is no specular vertex:
+  // then the distance image is read only by mirror and glass pixels.
+  vec4 target = kChain != 0u ? imageLoad(in_target, pix) : vec4(0.0);
   uint chain = kChain != 0u ? imageLoad(in_chain, pix).r : 0u;
+  float t = kChain != 0u ? target.w : imageLoad(in_distance, pix).r;
+  if (kChain != 0u && chain != 0u) t = imageLoad(in_distance, pix).r;
+  if (kChain == 0u) target.w = t;
   uint mask = 0u;
 
   History h = History(vec3(0.0), 0.0, 0.0, false, vec4(-1.0), vec4(0.0));

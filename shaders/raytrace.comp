@@ -167,11 +167,13 @@ float light_pdf(vec3 p, uint i) {
 // Power heuristic (beta = 2) weight of the strategy with density a.
 float power_heuristic(float a, float b) { return (a * a) / max(a * a + b * b, 1e-30); }
 
-vec3 trace_path(vec3 o, vec3 d, inout uint rng, out float first_t) {
+// first_t, first, first_valid: the camera ray's hit (for the distance image and the chain).
+vec3 trace_path(vec3 o, vec3 d, inout uint rng, out float first_t, out Hit first, out bool first_valid) {
   const bool nee = has(kFeatureLightSampling) && kLightCount > 0u;
   vec3 radiance = vec3(0.0);
   vec3 throughput = vec3(1.0);
   first_t = kInfinity;
+  first_valid = false;
   // The previous vertex, for the MIS weight of an emitter the BSDF sample hits.
   bool prev_diffuse = false;
   float prev_pdf = 0.0;
@@ -182,7 +184,11 @@ vec3 trace_path(vec3 o, vec3 d, inout uint rng, out float first_t) {
       radiance += throughput * sky_radiance(d);
       break;
     }
-    if (depth == 0u) first_t = h.t;
+    if (depth == 0u) {
+      first_t = h.t;
+      first = h;
+      first_valid = true;
+    }
     Material m = scene.materials[h.material];
     bool entering = dot(d, h.n) < 0.0;
     vec3 n = entering ? h.n : -h.n;
@@ -241,12 +247,14 @@ vec3 trace_path(vec3 o, vec3 d, inout uint rng, out float first_t) {
 // perfect mirrors and clear glass, always by the same lobe, to the first vertex
 // that is not specular. Only geometry: the colour comes from the random paths,
 // so the estimate is the same unbiased one with or without the chain.
-void trace_chain(vec3 o, vec3 d, out vec4 target, out uint chain) {
+// h, hit: the camera ray's first hit, which sample 0's path already found.
+void trace_chain(vec3 d, Hit h, bool hit, out vec4 target, out uint chain) {
   chain = 0u;
   float len = 0.0;
+  vec3 o = u.cam_origin.xyz;
   for (uint v = 0u; v <= kChainVertices; ++v) {
-    Hit h;
-    if (!closest_hit(o, d, h)) {
+    if (v > 0u) hit = closest_hit(o, d, h);
+    if (!hit) {
       target = vec4(d, kInfinity);  // the sky: a point at infinity, only its direction
       return;
     }
@@ -282,6 +290,9 @@ void main() {
   // drifts (32768 samples of a constant 0.1 came out 3 % low).
   vec3 sum = vec3(0.0), carry = vec3(0.0);
   float distance = kInfinity;
+  Hit first;
+  bool first_valid = false;
+  vec3 first_dir = vec3(0.0);
   for (uint k = 0u; k < kSpp; ++k) {
     uint s = pass.first_sample + k;
     uint rng = rng_init(u.seed, u.frame, pixel_index, s);
@@ -292,11 +303,18 @@ void main() {
     vec2 uv = (vec2(pix) + jitter) / size;
     vec3 dir = normalize(u.cam_top_left.xyz + uv.x * u.cam_horizontal.xyz + uv.y * u.cam_vertical.xyz);
     float t;
-    vec3 y = trace_path(u.cam_origin.xyz, dir, rng, t) - carry;
+    Hit h0;
+    bool h0_valid;
+    vec3 y = trace_path(u.cam_origin.xyz, dir, rng, t, h0, h0_valid) - carry;
     vec3 total = sum + y;
     carry = (total - sum) - y;
     sum = total;
-    if (s == 0u) distance = t;
+    if (s == 0u) {
+      distance = t;
+      first = h0;
+      first_valid = h0_valid;
+      first_dir = dir;
+    }
   }
   vec3 colour = sum / float(kSpp);
   // Passes of equal size: the running mean of the passes' means.
@@ -309,11 +327,9 @@ void main() {
   imageStore(out_colour, ivec2(pix), vec4(colour, 1.0));
   if (pass.pass == 0u) imageStore(out_distance, ivec2(pix), vec4(distance));
   if (has(kFeatureChain) && pass.pass == 0u) {
-    vec2 uv = (vec2(pix) + u.jitter.xy) / size;
-    vec3 dir = normalize(u.cam_top_left.xyz + uv.x * u.cam_horizontal.xyz + uv.y * u.cam_vertical.xyz);
     vec4 target;
     uint chain;
-    trace_chain(u.cam_origin.xyz, dir, target, chain);
+    trace_chain(first_dir, first, first_valid, target, chain);
     imageStore(out_target, ivec2(pix), target);
     imageStore(out_chain, ivec2(pix), uvec4(chain));
   }
