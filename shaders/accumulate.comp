@@ -238,8 +238,10 @@ History reproject(ivec2 pix, float t, vec4 target, uint chain, inout uint mask) 
     return h;
   }
   // The history there must show the same chain: after the camera moved, a
-  // mirror may show another object at the same path length.
-  if (kChain != 0u && imageLoad(hist_chain_in, best).r != chain) {
+  // mirror may show another object at the same path length. Tags already
+  // matched (0 for no chain), so only chain pixels read it, at a tap that
+  // had a chain and so wrote its entry last frame.
+  if (kChain != 0u && chain != 0u && imageLoad(hist_chain_in, best).r != chain) {
     mask |= kMaskChainMismatch;
     return h;
   }
@@ -296,11 +298,16 @@ void accumulate_pixel(ivec2 pix) {
   // With chains the history keeps the length of the path to what the pixel
   // shows, which is the first-hit distance where there is no specular vertex:
   // then the distance image is read only by mirror and glass pixels.
-  vec4 target = kChain != 0u ? imageLoad(in_target, pix) : vec4(0.0);
-  uint chain = kChain != 0u ? imageLoad(in_chain, pix).r : 0u;
-  float t = kChain != 0u ? target.w : imageLoad(in_distance, pix).r;
-  if (kChain != 0u && chain != 0u) t = imageLoad(in_distance, pix).r;
-  if (kChain == 0u) target.w = t;
+  // A negative distance marks a pixel with a chain (shared.h): only those
+  // read the target and chain images, which only they wrote this frame.
+  float t = imageLoad(in_distance, pix).r;
+  vec4 target = vec4(0.0, 0.0, 0.0, t);
+  uint chain = 0u;
+  if (kChain != 0u && t < 0.0) {
+    t = -t;
+    target = imageLoad(in_target, pix);
+    chain = imageLoad(in_chain, pix).r;
+  }
   uint mask = 0u;
 
   History h = History(vec3(0.0), 0.0, 0.0, false, vec4(-1.0), vec4(0.0));
@@ -358,7 +365,7 @@ void accumulate_pixel(ivec2 pix) {
   }
   if (fast_history()) imageStore(fast_out, pix, fast);
   imageStore(hist_out, pix, vec4(result, kChain != 0u ? tagged(target.w, chain) : target.w));
-  if (kChain != 0u) imageStore(hist_chain_out, pix, uvec4(chain));
+  if (kChain != 0u && chain != 0u) imageStore(hist_chain_out, pix, uvec4(chain));
   imageStore(count_out, pix, vec4(count));
   if (kWriteMask != 0u) imageStore(mask_out, pix, uvec4(mask | (h.valid ? kMaskAccepted : 0u)));
   if (kDebug != 0u) {

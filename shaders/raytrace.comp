@@ -325,12 +325,15 @@ void main() {
     if (k == 1u) colour.r = uintBitsToFloat(0x7f800000u);  // +Inf
   }
   imageStore(out_colour, ivec2(pix), vec4(colour, 1.0));
-  if (pass.pass == 0u) imageStore(out_distance, ivec2(pix), vec4(distance));
   if (has(kFeatureChain) && pass.pass == 0u) {
     vec4 target;
     uint chain;
     trace_chain(first_dir, first, first_valid, target, chain);
-    imageStore(out_target, ivec2(pix), target);
-    imageStore(out_chain, ivec2(pix), uvec4(chain));
+    if (chain != 0u) {
+      imageStore(out_target, ivec2(pix), target);
+      imageStore(out_chain, ivec2(pix), uvec4(chain));
+      distance = -distance;  // shared.h: this pixel has a chain
+    }
   }
+  if (pass.pass == 0u) imageStore(out_distance, ivec2(pix), vec4(distance));
 }

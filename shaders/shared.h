@@ -57,7 +57,10 @@ AG_CONST kRtBindingChain = 5;     // storage image r32ui, written with kFeatureC
 // vertex, the first in the lowest bits: the object (sphere i: i + 1, plane j:
 // kChainPlane + j) and whether it reflected (kChainReflect). 0: no specular
 // vertex, Q is the first hit. The reprojection finds Q again from the old
-// camera through the same chain (accumulate.comp).
+// camera through the same chain (accumulate.comp). Only pixels with a chain
+// write the two images (on lavapipe the two stores cost about 30 ms a 720p
+// frame if every pixel makes them); the distance image says which: its value
+// is negated (-t, t > 0) where the pixel has a chain. read_back restores it.
 AG_CONST kChainVertices = 3u;
 AG_CONST kChainBits = 10u;
 AG_CONST kChainObjectMask = 511u;   // the object code of one vertex

@@ -452,6 +452,8 @@ FrameImages Renderer::read_back() const {
   const size_t n = size_t(out.width) * out.height;
   copy_out(readback_raw_, out.raw, 4 * n);
   copy_out(readback_distance_, out.distance, n);
+  // The raytrace stage negates the distance of pixels with a specular chain (shared.h).
+  for (float& d : out.distance) d = std::abs(d);
   if (accumulating()) {
     copy_out(readback_colour_, out.colour, 4 * n);
     // The history keeps its distance in alpha; the output is an opaque image.
