@@ -21,8 +21,10 @@ def check(cond, what):
         failures.append(what)
 
 
-def series(path, spp, mode):
-    return [r for r in rows if r["path"] == path and int(r["spp"]) == spp and r["accumulate"] == mode]
+def series(path, spp, mode, variant=None):
+    variant = variant or ("chain" if mode == "reproject" else "-")
+    return [r for r in rows if r["path"] == path and int(r["spp"]) == spp and r["accumulate"] == mode
+            and r["reproject"] == variant]
 
 
 def mean(rs, key):
@@ -30,7 +32,8 @@ def mean(rs, key):
     return sum(v) / len(v)
 
 
-check(len(rows) == 2 * 2 * 2 * 8, "one row per scene path, spp, mode and frame: %d" % len(rows))
+# The grid (2 paths x 2 spp x 2 modes), and on the moving path plain accumulation and the paper's reprojection.
+check(len(rows) == (2 * 2 * 2 + 2) * 8, "one row per scene path, spp, mode, variant and frame: %d" % len(rows))
 for r in rows:
     check(math.isfinite(float(r["relmse"])) and float(r["relmse"]) >= 0, "finite relMSE: %s" % r)
     check(float(r["gpu_ms"]) > 0, "GPU time recorded: %s" % r)
@@ -47,6 +50,11 @@ check(float(st[0]["rejected_fraction"]) == 1, "frame 0 has no history")
 orb = series("orbit:2", 1, "reproject")
 check(all(0 < float(r["rejected_fraction"]) < 0.5 for r in orb[1:]), "an orbit rejects some pixels, not most")
 check(float(orb[-1]["rmse"]) < mean(series("orbit:2", 1, "none"), "rmse"), "reprojection beats raw under orbit")
+# Mirror and glass pixels under orbit: through the chain they beat the paper's reprojection.
+late = lambda rs: [r for r in rs if int(r["frame"]) >= 4]
+chain_s = mean(late(series("orbit:2", 1, "reproject", "chain")), "relmse_specular")
+paper_s = mean(late(series("orbit:2", 1, "reproject", "paper")), "relmse_specular")
+check(chain_s < 0.5 * paper_s, "mirror and glass: chain %.4g against paper %.4g" % (chain_s, paper_s))
 for name in ("error-vs-time-paper.png", "error-over-frames-paper.png", "recovery.png", "summary.json"):
     check(os.path.getsize(os.path.join(out, name)) > 1000, "%s written" % name)
 summary = json.load(open(os.path.join(out, "summary.json")))

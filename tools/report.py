@@ -219,7 +219,7 @@ class Engine:
         self.references_rendered += 1
         return read_exr(path)[0]
 
-    def sequence(self, scene_path, path, frames, size, spp, mode, alpha, seed, lights="on", reproject="paper"):
+    def sequence(self, scene_path, path, frames, size, spp, mode, alpha, seed, lights="on", reproject="chain"):
         out = os.path.join(self.work, "seq")
         os.makedirs(out, exist_ok=True)
         for f in os.listdir(out):
@@ -261,7 +261,17 @@ def run_report(a):
         base = {"position": scene["camera"]["position"], "look_at": scene["camera"]["look_at"],
                 "up": scene["camera"].get("up", [0, 1, 0]), "vfov": scene["camera"]["vfov"]}
         max_depth = scene.get("render", {}).get("max_depth", 8)
+        # The main grid on every path, then the reprojection variants on the moving paths.
+        jobs = {}
         for path in a.paths:
+            jobs[path] = [(l, s, m, al, "chain" if m == "reproject" else "-") for l in a.lights for s in a.spp
+                          for m in a.modes for al in (a.alphas if m != "none" else ["-"])]
+        for path in a.variant_paths:
+            have = set(jobs.get(path, []))
+            extra = [("on", 1, "none", "-", "-")] + [("on", 1, "plain", al, "-") for al in a.variant_alphas] + \
+                    [("on", 1, "reproject", al, v) for al in a.variant_alphas for v in a.variants]
+            jobs.setdefault(path, []).extend(j for j in extra if j not in have)
+        for path, configs in jobs.items():
             poses = [path_pose(base, path, i) for i in range(a.frames)]
             distinct = 1 if path == "static" else a.frames
             refs = [engine.reference(scene_path, poses[min(i, distinct - 1)], a.size, a.ref_spp, max_depth, 1000003)
@@ -269,10 +279,9 @@ def run_report(a):
             classes = [first_hit_classes(scene, poses[min(i, distinct - 1)], w, h) for i in range(distinct)]
             print("%s %s: references ready (%d rendered so far, %.0f s)" % (
                 scene_name, path, engine.references_rendered, engine.reference_seconds), flush=True)
-            for lights, spp, mode, alpha in [(l, s, m, al) for l in a.lights for s in a.spp for m in a.modes
-                                             for al in (a.alphas if m != "none" else ["-"])]:
+            for lights, spp, mode, alpha, variant in configs:
                 images, ms, device, _ = engine.sequence(scene_path, path, a.frames, a.size, spp, mode,
-                                                        alpha, 1, lights)
+                                                        alpha, 1, lights, variant)
                 for i, (rgb, mask, count) in enumerate(images):
                     ref = refs[min(i, distinct - 1)]
                     cls = classes[min(i, distinct - 1)]
@@ -283,23 +292,25 @@ def run_report(a):
                     rel_r, _ = metrics(rgb, ref, rejected) if rejected is not None else (float("nan"), 0)
                     rows.append({
                         "scene": scene_name, "path": path, "light_sampling": lights, "spp": spp,
-                        "accumulate": mode, "alpha": alpha,
+                        "accumulate": mode, "alpha": alpha, "reproject": variant,
                         "frame": i, "gpu_ms": ms[i], "relmse": rel_all, "rmse": rmse_all,
                         "psnr": psnr(rgb, ref), "flip": flip_error(rgb, ref) if a.flip else float("nan"),
                         "relmse_diffuse": rel_d, "relmse_specular": rel_s, "relmse_rejected": rel_r,
                         "rejected_fraction": float(rejected.mean()) if rejected is not None else float("nan"),
                     })
                     # Recovery of disoccluded pixels: error against the age of their history.
-                    if (mode == "reproject" and alpha == a.alphas[-1] and spp == 1 and count is not None
-                            and i > 0 and path != "static" and lights == a.lights[0]):
+                    if (mode == "reproject" and variant == "chain" and alpha == a.alphas[-1] and spp == 1
+                            and count is not None and i > 0 and path != "static" and lights == a.lights[0]
+                            and path in a.paths):
                         rel = ((rgb - ref) ** 2 / (ref * ref + 0.01)).mean(-1)
                         rec = recovery.setdefault((scene_name, path), {})
                         for age in range(1, a.frames + 1):
                             sel = count == age
                             if sel.sum() >= 20:  # enough pixels for a mean
                                 rec.setdefault(age, []).append(float(rel[sel].mean()))
-                print("  %s %s light sampling %s spp %d %s alpha %s: relMSE (last frame) %.4g, %.2f ms/frame" % (
-                    scene_name, path, lights, spp, mode, alpha, rows[-1]["relmse"], np.median(ms)), flush=True)
+                print("  %s %s light sampling %s spp %d %s%s alpha %s: relMSE (last frame) %.4g, %.2f ms/frame" % (
+                    scene_name, path, lights, spp, mode, "" if variant == "-" else " " + variant, alpha,
+                    rows[-1]["relmse"], np.median(ms)), flush=True)
     total = time.time() - t_start
     write_outputs(a, rows, recovery, device, total, engine)
 
@@ -322,12 +333,13 @@ def write_outputs(a, rows, recovery, device, total, engine):
     tail = a.frames // 2
     configs = {}
     for r in rows:
-        configs.setdefault((r["scene"], r["path"], r["light_sampling"], r["spp"], r["accumulate"], r["alpha"]),
-                           []).append(r)
+        configs.setdefault((r["scene"], r["path"], r["light_sampling"], r["spp"], r["accumulate"], r["alpha"],
+                            r.get("reproject", "-")), []).append(r)
     summary = []
-    for (scene, path, lights, spp, mode, alpha), rs in configs.items():
+    for (scene, path, lights, spp, mode, alpha, variant), rs in configs.items():
         summary.append({
             "scene": scene, "path": path, "light_sampling": lights, "spp": spp, "accumulate": mode, "alpha": alpha,
+            "reproject": variant,
             "ms": float(np.median([r["gpu_ms"] for r in rs])),
             "relmse": mean_over(rs, "relmse", tail), "psnr": mean_over(rs, "psnr", tail),
             "flip": mean_over(rs, "flip", tail),
@@ -430,10 +442,80 @@ def fmt(x, digits=3):
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else ("%.*g" % (digits, x))
 
 
+def variant_answers(a, summary, scene, L, answers):
+    """The reprojection variants on the moving paths: a table per scene and what each part buys."""
+    def get(path, alpha, mode, variant="-"):
+        for s in summary:
+            if (s["scene"] == scene and s["path"] == path and s["light_sampling"] == "on" and s["spp"] == 1
+                    and s["accumulate"] == mode and s["alpha"] == alpha and s.get("reproject", "-") == variant):
+                return s
+        return None
+
+    if not a.variant_paths:
+        return
+    L.append("\n### %s: reprojection variants\n" % scene)
+    L.append("1 spp, light sampling on. `paper`: the paper's reprojection by the first hit; `chain`: mirror and glass "
+             "pixels reprojected through their specular chain (the default); `+clip`: the history clipped to a short "
+             "history's box; `+clamp`: the firefly clamp (docs/reprojection.md). Ratios are to no accumulation on "
+             "the same path and pixels.\n")
+    L.append("| path | accumulate | alpha | GPU ms/frame | relMSE | mirror + glass | diffuse | whole / none | "
+             "mirror + glass / none | diffuse / none |")
+    L.append("|---|---|---|---:|---:|---:|---:|---:|---:|---:|")
+    for path in a.variant_paths:
+        no = get(path, "-", "none")
+        if not no:
+            continue
+        rows = [("none", no)] + [("plain", get(path, al, "plain")) for al in a.variant_alphas] + \
+               [(v, get(path, al, "reproject", v)) for al in a.variant_alphas for v in a.variants]
+        for name, s in rows:
+            if not s:
+                continue
+            L.append("| %s | %s | %s | %s | %s | %s | %s | %.2fx | %.2fx | %.2fx |" % (
+                path, name, s["alpha"], fmt(s["ms"]), fmt(s["relmse"]), fmt(s["specular"]), fmt(s["diffuse"]),
+                s["relmse"] / no["relmse"], s["specular"] / no["specular"], s["diffuse"] / no["diffuse"]))
+    for alpha in a.variant_alphas:
+        lines = []
+        for path in a.variant_paths:
+            no, pa, ch = get(path, "-", "none"), get(path, alpha, "reproject", "paper"), \
+                get(path, alpha, "reproject", "chain")
+            if not (no and pa and ch):
+                continue
+            lines.append("`%s`: mirror and glass %.2fx no accumulation with the paper's method, %.2fx through the chain "
+                         "(whole image %.2fx and %.2fx)" % (path, pa["specular"] / no["specular"],
+                                                            ch["specular"] / no["specular"], pa["relmse"] / no["relmse"],
+                                                            ch["relmse"] / no["relmse"]))
+        if lines:
+            worst_chain = max(get(p, alpha, "reproject", "chain")["specular"] / get(p, "-", "none")["specular"]
+                              for p in a.variant_paths if get(p, alpha, "reproject", "chain") and get(p, "-", "none"))
+            answers.append("- **%s, is the paper's limitation gone?** (alpha %s) %s. %s" % (
+                scene, alpha, "; ".join(lines),
+                ("Yes: through the chain mirror and glass pixels gain from history on every path (at worst %.2fx "
+                 "no accumulation)." % worst_chain) if worst_chain < 1 else
+                ("Not everywhere: at worst %.2fx no accumulation." % worst_chain)))
+        parts = []
+        for v in a.variants:
+            if v in ("paper", "chain"):
+                continue
+            ratios = []
+            for path in a.variant_paths:
+                ch, x = get(path, alpha, "reproject", "chain"), get(path, alpha, "reproject", v)
+                if ch and x:
+                    ratios.append(x["relmse"] / ch["relmse"])
+            if ratios:
+                parts.append("`%s` %.2fx-%.2fx the error of `chain`" % (v, min(ratios), max(ratios)))
+        if parts:
+            answers.append("- **%s, what the colour tests buy** (alpha %s, whole image, over the paths): %s "
+                           "(below 1: better; the clamp's bias on the converged image is measured by "
+                           "`tools/clamp_bias.py`, docs/reprojection.md)." % (scene, alpha, "; ".join(parts)))
+
+
 def write_markdown(a, summary, recovery, device, total, engine, figures):
     def find(**kw):
         # The paper's comparisons are made with its own tracer (no light sampling) where it was run.
         kw.setdefault("light_sampling", "off" if "off" in a.lights else a.lights[0])
+        # Reprojection means the default variant unless one is asked for.
+        if kw.get("accumulate") == "reproject":
+            kw.setdefault("reproject", "chain")
         for s in summary:
             if all(s[k] == v for k, v in kw.items()):
                 return s
@@ -465,7 +547,7 @@ def write_markdown(a, summary, recovery, device, total, engine, figures):
                      "relMSE diffuse | relMSE specular/refractive | relMSE rejected | rejected % |")
             L.append("|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
             for s in summary:
-                if s["scene"] == scene and s["path"] == path:
+                if s["scene"] == scene and s["path"] == path and s.get("reproject", "-") in ("-", "chain"):
                     L.append("| %s | %d | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
                         s["light_sampling"], s["spp"], s["accumulate"], s["alpha"], fmt(s["ms"]), fmt(s["relmse"]),
                         fmt(s["psnr"]),
@@ -488,6 +570,7 @@ def write_markdown(a, summary, recovery, device, total, engine, figures):
                         ("%d spp without accumulation is needed to match it (relMSE %s) and costs %s ms per frame, "
                          "%.1f times as much." % (match["spp"], fmt(match["relmse"]), fmt(match["ms"]),
                                                   match["ms"] / static_acc["ms"]))))
+        variant_answers(a, summary, scene, L, answers)
         for path in a.paths:
             if path == "static":
                 continue
@@ -505,11 +588,8 @@ def write_markdown(a, summary, recovery, device, total, engine, figures):
                         scene, path, a.alphas[0], scene, fmt(rp["relmse"]), fmt(pl["relmse"]),
                         pl["relmse"] / rp["relmse"], fmt(no["relmse"]), fmt(rp["diffuse"]), fmt(no["diffuse"]),
                         gain_d, fmt(rp["specular"]), fmt(no["specular"]), gain_s,
-                        "The paper's stated limitation shows: reflections and refractions gain less than diffuse "
-                        "surfaces." if gain_s < gain_d else
-                        "Here reflections and refractions gain as much or more: the paper's stated limitation does "
-                        "not show at this motion (their history is kept, so their noise falls; what is lost is "
-                        "sharpness, which relMSE against the moving reference weighs less than noise)."))
+                        "Reflections and refractions still gain less than diffuse surfaces." if gain_s < gain_d else
+                        "Reflections and refractions gain as much or more than diffuse surfaces."))
             if rp and no and not math.isnan(rp["rejected"]):
                 answers.append(
                     "- **%s, disoccluded pixels under `%s`**: %s %% of the pixels are rejected per frame; their "
@@ -591,12 +671,16 @@ def main():
         a.size, a.frames, a.ref_spp = a.size or "64x36", a.frames or 8, a.ref_spp or 512
         a.scenes, a.paths = ["paper"], ["static", "orbit:2"]
         a.spp, a.modes, a.alphas, a.lights = [1, 4], ["none", "reproject"], ["auto"], ["on"]
+        a.variant_paths, a.variants, a.variant_alphas = ["orbit:2"], ["paper", "chain"], ["auto"]
         a.out = a.out or os.path.join(ROOT, "out", "report-quick")
     else:
         a.size, a.frames, a.ref_spp = a.size or "320x180", a.frames or 16, a.ref_spp or 4096
         a.scenes, a.paths = ["paper", "glass-checker"], ["static", "orbit:1", "pan:1", "dolly:0.05"]
         a.spp, a.modes, a.alphas = [1, 2, 4, 8, 16], ["none", "plain", "reproject"], ["0.1", "0.2", "auto"]
         a.lights = ["on", "off"]  # light sampling, and the paper's tracer
+        a.variant_paths = ["orbit:1", "pan:1", "truck:0.05", "dolly:0.05"]
+        a.variants = ["paper", "chain", "chain+clip", "chain+clamp", "chain+clip+clamp"]
+        a.variant_alphas = ["0.1", "auto"]
         a.out = a.out or os.path.join(ROOT, "docs", "results")
         a.docs = a.docs or os.path.join(ROOT, "docs", "results.md")
     a.device_note = "lavapipe" if not a.quick else "quick"
@@ -614,6 +698,7 @@ def replot(a):
     with open(os.path.join(a.out, "results.csv")) as f:
         for r in csv.DictReader(f):
             r.setdefault("light_sampling", "off")
+            r.setdefault("reproject", "chain" if r["accumulate"] == "reproject" else "-")
             for k in ("spp", "frame"):
                 r[k] = int(r[k])
             for k in ("gpu_ms", "relmse", "rmse", "psnr", "flip", "relmse_diffuse", "relmse_specular",
