@@ -26,19 +26,16 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
     if (v == kAccumWithDebug && !debug) break;
     const uint32_t mask = v >= kAccumWithMask ? 1u : 0u, dbg = v == kAccumWithDebug ? 1u : 0u;
     const uint32_t chain = in.chain ? 1u : 0u;
-    st.plain[v] = vk::create_compute_pipeline(ctx, "accumulate.comp.spv", bindings,
-                                              {{gpu::kSpecAccumMode, gpu::kAccumPlain},
-                                               {gpu::kSpecAccumDebug, dbg},
-                                               {gpu::kSpecAccumMask, mask},
-                                               {gpu::kSpecAccumChain, chain},
-                                               {gpu::kSpecAccumColour, in.colour_tests}});
-    if (mode == gpu::kAccumReproject)
-      st.reproject[v] = vk::create_compute_pipeline(ctx, "accumulate.comp.spv", bindings,
-                                                    {{gpu::kSpecAccumMode, gpu::kAccumReproject},
-                                                     {gpu::kSpecAccumDebug, dbg},
-                                                     {gpu::kSpecAccumMask, mask},
-                                                     {gpu::kSpecAccumChain, chain},
-                                                     {gpu::kSpecAccumColour, in.colour_tests}});
+    auto create = [&](uint32_t m) {
+      return vk::create_compute_pipeline(ctx, "accumulate.comp.spv", bindings,
+                                         {{gpu::kSpecAccumMode, m},
+                                          {gpu::kSpecAccumDebug, dbg},
+                                          {gpu::kSpecAccumMask, mask},
+                                          {gpu::kSpecAccumChain, chain},
+                                          {gpu::kSpecAccumColour, in.colour_tests}});
+    };
+    st.plain[v] = create(gpu::kAccumPlain);
+    if (mode == gpu::kAccumReproject) st.reproject[v] = create(gpu::kAccumReproject);
   }
 
   const uint32_t slots = uint32_t(frame_uniforms.size());
