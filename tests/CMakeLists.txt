@@ -26,6 +26,9 @@ afterglow_test(test_scene_loader)
 afterglow_test(test_cli)
 afterglow_test(test_camera)
 afterglow_test(test_chain_reprojection)
+# The chain's images, the short history and their barriers under synchronization validation.
+gtest_discover_tests(test_chain_reprojection TEST_PREFIX "validation." DISCOVERY_TIMEOUT 60
+  PROPERTIES TIMEOUT 300 ENVIRONMENT "AFTERGLOW_TEST_VALIDATION=1")
 
 # The viewer needs a window build and an X server: Xvfb via xvfb-run.
 find_program(XVFB_RUN xvfb-run)
