@@ -42,3 +42,8 @@ add_test(NAME report.quick
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/check_report.py $<TARGET_FILE:afterglow>
           ${CMAKE_BINARY_DIR}/report-quick)
 set_tests_properties(report.quick PROPERTIES TIMEOUT 600)
+
+# The peer renderer (Mitsuba 3) converges to our images; skipped without Mitsuba.
+add_test(NAME peer.mitsuba
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/check_peer.py $<TARGET_FILE:afterglow>)
+set_tests_properties(peer.mitsuba PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages Afterglow builds, tests and renders with.
-# Usage: tools/install-deps.sh [--headless] [--default-mesa]
+# Usage: tools/install-deps.sh [--headless] [--default-mesa] [--with-peer]
 #   --headless      leaves out GLFW, Xvfb and xdotool (no window, no viewer tests)
 #   --default-mesa  keeps Debian 12's own Mesa (22.3) instead of bookworm-backports' Mesa 25
+#   --with-peer     also the peer renderer, Mitsuba 3 (tools/mitsuba_peer.py), and its libllvm19
 #
 # Lavapipe, the CPU Vulkan driver in mesa-vulkan-drivers, is about twice as fast in Mesa 25
 # (bookworm-backports) as in Debian 12's Mesa 22.3: it skips branches no lane takes and it no
@@ -13,11 +14,13 @@ set -euo pipefail
 
 headless=0
 default_mesa=0
+peer=0
 for arg in "$@"; do
   case "$arg" in
     --headless) headless=1 ;;
     --default-mesa) default_mesa=1 ;;
-    *) echo "install-deps.sh: unknown option '$arg' (use --headless, --default-mesa)" >&2; exit 2 ;;
+    --with-peer) peer=1 ;;
+    *) echo "install-deps.sh: unknown option '$arg' (use --headless, --default-mesa, --with-peer)" >&2; exit 2 ;;
   esac
 done
 
@@ -37,6 +40,7 @@ if ((!headless)); then
   packages+=(libglfw3-dev xvfb xauth xdotool librenderdoc-dev)
 fi
 ((default_mesa)) && packages+=(mesa-vulkan-drivers)
+((peer)) && packages+=(libllvm19)
 
 installed() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q "install ok installed"; }
 
@@ -122,3 +126,6 @@ fi
 
 # The report's Python packages (tools/report.py), from PyPI.
 python3 -m pip install --quiet --disable-pip-version-check -r "$(dirname "$0")/requirements.txt"
+if ((peer)); then
+  python3 -m pip install --quiet --disable-pip-version-check -r "$(dirname "$0")/requirements-peer.txt"
+fi
