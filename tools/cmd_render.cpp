@@ -56,7 +56,7 @@ void write_frame_log(const std::string& path, const vk::Context& ctx, const Job&
                       {"raytrace_ms", st.stage_ms[kStageRaytrace]},
                       {"accumulate_ms", st.stage_ms[kStageAccumulate]},
                       {"tonemap_ms", st.stage_ms[kStageTonemap]}});
-  nlohmann::json root = {{"device", ctx.properties.deviceName},
+  nlohmann::json root = {{"device", ctx.properties.deviceName}, {"driver", ctx.driver_info},
                          {"size", {job.settings.width, job.settings.height}},
                          {"spp", job.settings.spp},
                          {"accumulate", accumulate_name(job.settings.accumulate)},

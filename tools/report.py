@@ -239,7 +239,8 @@ class Engine:
             stats = json.load(f)
         ms = [max(0, s["raytrace_ms"]) + max(0, s["accumulate_ms"]) for s in stats["frames"]]
         images = [read_exr(os.path.join(out, "f_%04d.exr" % i)) for i in range(frames)]
-        return images, ms, stats["device"], wall
+        device = stats["device"] + (" (%s)" % stats["driver"] if "driver" in stats else "")
+        return images, ms, device, wall
 
 
 # ----------------------------------------------------------------------------
