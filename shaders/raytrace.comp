@@ -167,12 +167,11 @@ float light_pdf(vec3 p, uint i) {
 // Power heuristic (beta = 2) weight of the strategy with density a.
 float power_heuristic(float a, float b) { return (a * a) / max(a * a + b * b, 1e-30); }
 
-// first_t, first, first_valid: the camera ray's hit (for the distance image and the chain).
-vec3 trace_path(vec3 o, vec3 d, inout uint rng, out float first_t, out Hit first, out bool first_valid) {
+// first, first_valid: the camera ray's hit (for the distance image and the chain).
+vec3 trace_path(vec3 o, vec3 d, inout uint rng, out Hit first, out bool first_valid) {
   const bool nee = has(kFeatureLightSampling) && kLightCount > 0u;
   vec3 radiance = vec3(0.0);
   vec3 throughput = vec3(1.0);
-  first_t = kInfinity;
   first_valid = false;
   // The previous vertex, for the MIS weight of an emitter the BSDF sample hits.
   bool prev_diffuse = false;
@@ -185,7 +184,6 @@ vec3 trace_path(vec3 o, vec3 d, inout uint rng, out float first_t, out Hit first
       break;
     }
     if (depth == 0u) {
-      first_t = h.t;
       first = h;
       first_valid = true;
     }
@@ -302,15 +300,14 @@ void main() {
     if (s == 0u) jitter = u.jitter.xy;
     vec2 uv = (vec2(pix) + jitter) / size;
     vec3 dir = normalize(u.cam_top_left.xyz + uv.x * u.cam_horizontal.xyz + uv.y * u.cam_vertical.xyz);
-    float t;
     Hit h0;
     bool h0_valid;
-    vec3 y = trace_path(u.cam_origin.xyz, dir, rng, t, h0, h0_valid) - carry;
+    vec3 y = trace_path(u.cam_origin.xyz, dir, rng, h0, h0_valid) - carry;
     vec3 total = sum + y;
     carry = (total - sum) - y;
     sum = total;
     if (s == 0u) {
-      distance = t;
+      distance = h0_valid ? h0.t : kInfinity;
       first = h0;
       first_valid = h0_valid;
       first_dir = dir;

@@ -126,7 +126,8 @@ AG_CONST kMaskChain = 32u;       // the pixel shows a specular chain and was rep
 AG_CONST kMaskChainMismatch = 64u;  // rejected: the history at the old position shows another chain
 AG_CONST kMaskSolveFailed = 128u;   // rejected: the old position through the chain was not found
 
-// Reprojection variants (FrameUniforms.reproject_flags): the paper's method is 0.
+// Reprojection variants (RenderSettings::reproject_flags; the pipelines are
+// specialised with them: kSpecAccumChain, kSpecAccumColour): the paper's method is 0.
 AG_CONST kReprojChain = 1u;  // reproject what a mirror or glass pixel shows, through its chain
 AG_CONST kReprojClip = 2u;   // clip the history to the short history's mean +- gamma sigma (YCoCg)
 AG_CONST kReprojClamp = 4u;  // clamp a new sample's luminance to k times the short history's
@@ -241,7 +242,7 @@ struct FrameUniforms {
   float alpha;           // blend weight of the new sample; 0 = auto
   float alpha_floor;     // auto: the smallest weight while the camera moves
   float reject_threshold;// relative distance difference beyond which history is rejected
-  uint reproject_flags;  // kReproj* bits
+  uint pad2;
   // Sample 0 of every pixel sits at the same offset inside its pixel this
   // frame (a low-discrepancy sequence over frames): the distance image then
   // belongs to known positions, so the reprojection rebuilds exactly the

@@ -421,5 +421,36 @@ TEST(ChainReprojection, StillCameraGivesTheSameBytesWithEveryVariant) {
   }
 }
 
+// Under motion the colour tests act: the clamp takes fireflies out of the long
+// history (lower error against a converged reference, measured 0.55-0.8x in
+// docs/results.md), and a clip with a box far narrower than the noise fires and
+// changes the image (at the default gamma it rarely does on this scene).
+TEST(ChainReprojection, ClampLowersTheErrorAndANarrowClipFiresUnderMotion) {
+  Scene scene = load_scene(AFTERGLOW_SOURCE_DIR "/scenes/paper.json");
+  const uint32_t frames = 16;
+  CameraPath path = parse_camera_path("orbit:2");
+  auto last = [&](uint32_t flags, float gamma, float k) {
+    RenderSettings s = make_settings(64, 36, 1, 8, gpu::kAccumReproject, 0.1f);
+    s.reproject_flags = flags;
+    s.clip_gamma = gamma;
+    s.clamp_k = k;
+    std::vector<float> out;
+    render_sequence(scene, s, path, frames, {frames - 1}, [&](uint32_t, const FrameImages& img) { out = img.colour; });
+    return out;
+  };
+  RenderSettings rs = make_settings(64, 36, 1, 8);
+  FrameImages ref = reference(scene, rs, path.pose(pose_from(scene.camera), frames - 1), 2048);
+  std::vector<float> chain = last(gpu::kReprojChain, 1.5f, 8.0f);
+  std::vector<float> clamp = last(gpu::kReprojChain | gpu::kReprojClamp, 1.5f, 2.0f);
+  std::vector<float> clip = last(gpu::kReprojChain | gpu::kReprojClip, 0.05f, 8.0f);
+  double e_chain = rel_mse(chain, ref.raw), e_clamp = rel_mse(clamp, ref.raw);
+  std::cout << "[ measured ] orbit, frame 15, relMSE: chain " << e_chain << ", chain+clamp (k 2) " << e_clamp
+            << std::endl;
+  EXPECT_LT(e_clamp, e_chain);
+  size_t changed = 0;
+  for (size_t i = 0; i < clip.size(); ++i) changed += clip[i] != chain[i];
+  EXPECT_GT(changed, clip.size() / 10) << "a clip at gamma 0.05 must fire";
+}
+
 }  // namespace
 }  // namespace ag::test

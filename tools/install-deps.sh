@@ -104,10 +104,8 @@ enable_backports() {
   printf 'Types: deb\nURIs: %s\nSuites: bookworm-backports\nComponents: main\nSigned-By: /usr/share/keyrings/debian-archive-keyring.gpg\n' "$uri" >"$tmp"
   "${sudo_cmd[@]}" install -m 0644 "$tmp" /etc/apt/sources.list.d/bookworm-backports.sources
   rm -f "$tmp"
-  backports_added=1
 }
 
-backports_added=0
 ((need_mesa)) && enable_backports
 if ((${#missing[@]} || need_mesa)); then
   "${sudo_cmd[@]}" apt-get update -qq

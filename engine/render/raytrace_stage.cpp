@@ -29,6 +29,20 @@ gpu::Material to_gpu(const Material& m) {
 
 }  // namespace
 
+// llvmpipe hands each of its threads one contiguous block of a dispatch's
+// workgroups, in row-major order: with the tiles in image order one thread gets
+// the sky (cheap) and the other the ground (expensive), and the first waits for
+// the second at the end of the dispatch. Visiting the tile rows with a stride
+// near rows/phi, coprime to the row count (so it is a permutation), gives every
+// contiguous block rows from all over the image. Same pixels, same samples,
+// same bytes; only the order of the workgroups changes.
+static uint32_t tile_row_stride(uint32_t rows) {
+  if (rows < 3) return 1;
+  uint32_t s = std::max(2u, uint32_t(std::lround(rows * 0.6180339887)));
+  while (std::gcd(s, rows) != 1) ++s;
+  return s % rows;
+}
+
 bool traces_chain(const Scene& scene, const RenderSettings& s) {
   return s.accumulate == gpu::kAccumReproject && (s.reproject_flags & gpu::kReprojChain) != 0 &&
          scene_has_specular(scene);
@@ -86,7 +100,7 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
       break;
     }
   st.passes = s.spp / st.samples_per_pass;
-  st.spread_rows = s.spread_rows;
+  st.row_stride = s.spread_rows ? tile_row_stride((s.height + gpu::kTileY - 1) / gpu::kTileY) : 1;
   const std::vector<vk::SpecConstant> spec = {
       {gpu::kSpecSphereCount, uint32_t(scene.spheres.size())},
       {gpu::kSpecPlaneCount, uint32_t(scene.planes.size())},
@@ -117,24 +131,8 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
   return st;
 }
 
-// llvmpipe hands each of its threads one contiguous block of a dispatch's
-// workgroups, in row-major order: with the tiles in image order one thread gets
-// the sky (cheap) and the other the ground (expensive), and the first waits for
-// the second at the end of the dispatch. Visiting the tile rows with a stride
-// near rows/phi, coprime to the row count (so it is a permutation), gives every
-// contiguous block rows from all over the image. Same pixels, same samples,
-// same bytes; only the order of the workgroups changes.
-uint32_t tile_row_stride(uint32_t rows) {
-  if (rows < 3) return 1;
-  uint32_t s = std::max(2u, uint32_t(std::lround(rows * 0.6180339887)));
-  while (std::gcd(s, rows) != 1) ++s;
-  return s % rows;
-}
-
 void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const RaytraceStage& st, uint32_t slot,
                      const vk::Image& colour, uint32_t width, uint32_t height) {
-  const uint32_t rows = (height + gpu::kTileY - 1) / gpu::kTileY;
-  const uint32_t stride = st.spread_rows ? tile_row_stride(rows) : 1;
   for (uint32_t p = 0; p < st.passes; ++p) {
     if (p > 0) {
       // This pass reads the mean the previous one wrote, and overwrites it.
@@ -147,7 +145,7 @@ void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const Raytrace
                          VK_IMAGE_LAYOUT_GENERAL};
       vk::image_barrier(ctx, cmd, b);
     }
-    gpu::RaytracePass pc{p * st.samples_per_pass, p, stride, 0};
+    gpu::RaytracePass pc{p * st.samples_per_pass, p, st.row_stride, 0};
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, st.pipeline.pipeline);
     vkCmdPushConstants(cmd, st.pipeline.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(pc), &pc);
     vk::dispatch_2d(cmd, st.pipeline, st.sets[slot], width, height, gpu::kTileX, gpu::kTileY);

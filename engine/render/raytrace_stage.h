@@ -19,7 +19,8 @@ struct RaytraceStage {
   uint32_t light_count = 0;
   // The frame's spp as passes of equal size (shared.h kLoopBudgetPerPass).
   uint32_t samples_per_pass = 1, passes = 1;
-  bool spread_rows = true;
+  // Workgroup row r traces tile row (r * row_stride) % rows (1: image order; see tile_row_stride).
+  uint32_t row_stride = 1;
   std::vector<VkDescriptorSet> sets;      // one per frame slot
 };
 

@@ -387,7 +387,6 @@ void Renderer::submit_frame(const CameraPose& pose, uint32_t frame_index, bool r
   u.alpha = settings_.alpha;
   u.alpha_floor = settings_.alpha_floor;
   u.reject_threshold = settings_.reject_threshold;
-  u.reproject_flags = settings_.reproject_flags;
   u.prev_cam_top_left = glm::vec4(prev_basis.top_left, 0.0f);
   u.prev_cam_horizontal = glm::vec4(prev_basis.horizontal, 0.0f);
   u.prev_cam_vertical = glm::vec4(prev_basis.vertical, 0.0f);
