@@ -26,7 +26,6 @@ bool fast_history() { return (kColour & (kReprojClip | kReprojClamp)) != 0u; }
 
 layout(std140, binding = kAcBindingFrame) uniform FrameBlock { FrameUniforms u; };
 layout(binding = kAcBindingColour, rgba32f) uniform readonly image2D in_colour;
-layout(binding = kAcBindingDistance, r32f) uniform readonly image2D in_distance;
 layout(binding = kAcBindingHistIn, rgba32f) uniform readonly image2D hist_in;
 layout(binding = kAcBindingCountIn, r32f) uniform readonly image2D count_in;
 layout(binding = kAcBindingHistOut, rgba32f) uniform writeonly image2D hist_out;
@@ -294,13 +293,13 @@ vec4 neighbourhood(ivec2 pix) {
 }
 
 void accumulate_pixel(ivec2 pix) {
-  vec3 c = imageLoad(in_colour, pix).rgb;
+  vec4 raw = imageLoad(in_colour, pix);
+  vec3 c = raw.rgb;
   // With chains the history keeps the length of the path to what the pixel
-  // shows, which is the first-hit distance where there is no specular vertex:
-  // then the distance image is read only by mirror and glass pixels.
+  // shows, which is the first-hit distance where there is no specular vertex.
   // A negative distance marks a pixel with a chain (shared.h): only those
   // read the target and chain images, which only they wrote this frame.
-  float t = imageLoad(in_distance, pix).r;
+  float t = raw.a;
   vec4 target = vec4(0.0, 0.0, 0.0, t);
   uint chain = 0u;
   if (kChain != 0u && t < 0.0) {

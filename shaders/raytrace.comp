@@ -26,7 +26,6 @@ layout(std140, binding = kRtBindingFrame) uniform FrameBlock { FrameUniforms u; 
 layout(std140, binding = kRtBindingScene) uniform SceneBlock { SceneUniforms scene; };
 layout(binding = kRtBindingColour, rgba32f) uniform image2D out_colour;  // read from the second pass on
 layout(push_constant) uniform PassBlock { RaytracePass pass; };
-layout(binding = kRtBindingDistance, r32f) uniform writeonly image2D out_distance;
 layout(binding = kRtBindingTarget, rgba32f) uniform writeonly image2D out_target;  // with kFeatureChain
 layout(binding = kRtBindingChain, r32ui) uniform writeonly uimage2D out_chain;     // with kFeatureChain
 
@@ -314,14 +313,18 @@ void main() {
     }
   }
   vec3 colour = sum / float(kSpp);
-  // Passes of equal size: the running mean of the passes' means.
-  if (pass.pass > 0u) colour = mix(imageLoad(out_colour, ivec2(pix)).rgb, colour, 1.0 / float(pass.pass + 1u));
+  // Passes of equal size: the running mean of the passes' means. The first
+  // pass's distance stays.
+  if (pass.pass > 0u) {
+    vec4 before = imageLoad(out_colour, ivec2(pix));
+    colour = mix(before.rgb, colour, 1.0 / float(pass.pass + 1u));
+    distance = before.a;
+  }
   if (has(kFeatureInjectNonFinite)) {
     uint k = (pix.x * 7u + pix.y * 13u + u.frame) % 17u;
     if (k == 0u) colour.g = uintBitsToFloat(0x7fc00000u);  // NaN
     if (k == 1u) colour.r = uintBitsToFloat(0x7f800000u);  // +Inf
   }
-  imageStore(out_colour, ivec2(pix), vec4(colour, 1.0));
   if (has(kFeatureChain) && pass.pass == 0u) {
     vec4 target;
     uint chain;
@@ -332,5 +335,5 @@ void main() {
       distance = -distance;  // shared.h: this pixel has a chain
     }
   }
-  if (pass.pass == 0u) imageStore(out_distance, ivec2(pix), vec4(distance));
+  imageStore(out_colour, ivec2(pix), vec4(colour, distance));
 }

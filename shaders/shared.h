@@ -41,10 +41,12 @@ struct RaytracePass {
 // Descriptor set 0 of the raytrace stage.
 AG_CONST kRtBindingFrame = 0;     // uniform FrameUniforms
 AG_CONST kRtBindingScene = 1;     // uniform SceneUniforms
+// rgb the colour, a the first-hit distance of sample 0 (negative: the pixel has
+// a specular chain, see below). One texel for both: on lavapipe each image
+// store writes lane by lane, and each image read is an indirect call.
 AG_CONST kRtBindingColour = 2;    // storage image rgba32f, written
-AG_CONST kRtBindingDistance = 3;  // storage image r32f, written
-AG_CONST kRtBindingTarget = 4;    // storage image rgba32f, written with kFeatureChain (see below)
-AG_CONST kRtBindingChain = 5;     // storage image r32ui, written with kFeatureChain
+AG_CONST kRtBindingTarget = 3;    // storage image rgba32f, written with kFeatureChain (see below)
+AG_CONST kRtBindingChain = 4;     // storage image r32ui, written with kFeatureChain
 
 // The specular chain of a pixel (primary surface replacement). For sample 0's
 // camera ray the raytrace stage also follows the specular vertices
@@ -80,26 +82,25 @@ AG_CONST kMaxLights = 16;
 
 // Descriptor set 0 of the reprojection-accumulate stage.
 AG_CONST kAcBindingFrame = 0;        // uniform FrameUniforms
-AG_CONST kAcBindingColour = 1;       // rgba32f, this frame's raw colour, read
-AG_CONST kAcBindingDistance = 2;     // r32f, this frame's first-hit distance, read
+AG_CONST kAcBindingColour = 1;       // rgba32f, this frame's raw colour and first-hit distance (kRtBindingColour), read
 // History colour and distance share one texel (rgb, a = first-hit distance of
 // the frame that wrote it): the reprojection reads four neighbours, and on
 // lavapipe every image read costs about 2.5 ms per 1280x720 pass.
-AG_CONST kAcBindingHistIn = 3;       // rgba32f, previous accumulated colour + its distance, read
-AG_CONST kAcBindingCountIn = 4;      // r32f, frames accumulated in the previous history, read
-AG_CONST kAcBindingHistOut = 5;      // rgba32f, new accumulated colour + this frame's distance, written
-AG_CONST kAcBindingCountOut = 6;     // r32f, frames accumulated in the new history, written
-AG_CONST kAcBindingMask = 7;         // r32ui, kMask* bits, written
-AG_CONST kAcBindingDebugColour = 8;  // rgba32f, reprojected history colour (frame dump only), written
-AG_CONST kAcBindingDebugDist = 9;    // r32f, reprojected history distance (frame dump only), written
-AG_CONST kAcBindingScene = 10;       // uniform SceneUniforms (the chain's objects)
-AG_CONST kAcBindingTarget = 11;      // rgba32f, this frame's chain target Q and path length, read
-AG_CONST kAcBindingChain = 12;       // r32ui, this frame's chain, read
-AG_CONST kAcBindingHistChainIn = 13; // r32ui, the chain of the previous history, read
-AG_CONST kAcBindingHistChainOut = 14;// r32ui, this frame's chain into the new history, written
-AG_CONST kAcBindingFastIn = 16;      // rgba32f, the short ("fast") history: rgb mean, a mean of Y^2 (YCoCg luma), read
-AG_CONST kAcBindingFastOut = 17;     // rgba32f, the short history, written
-AG_CONST kAcBindingDebugPos = 15;    // rgba32f, where the history was fetched: xy old image position, z solver iterations, w residual (frame dump only)
+AG_CONST kAcBindingHistIn = 2;       // rgba32f, previous accumulated colour + its distance, read
+AG_CONST kAcBindingCountIn = 3;      // r32f, frames accumulated in the previous history, read
+AG_CONST kAcBindingHistOut = 4;      // rgba32f, new accumulated colour + this frame's distance, written
+AG_CONST kAcBindingCountOut = 5;     // r32f, frames accumulated in the new history, written
+AG_CONST kAcBindingMask = 6;         // r32ui, kMask* bits, written
+AG_CONST kAcBindingDebugColour = 7;  // rgba32f, reprojected history colour (frame dump only), written
+AG_CONST kAcBindingDebugDist = 8;    // r32f, reprojected history distance (frame dump only), written
+AG_CONST kAcBindingScene = 9;       // uniform SceneUniforms (the chain's objects)
+AG_CONST kAcBindingTarget = 10;      // rgba32f, this frame's chain target Q and path length, read
+AG_CONST kAcBindingChain = 11;       // r32ui, this frame's chain, read
+AG_CONST kAcBindingHistChainIn = 12; // r32ui, the chain of the previous history, read
+AG_CONST kAcBindingHistChainOut = 13;// r32ui, this frame's chain into the new history, written
+AG_CONST kAcBindingFastIn = 15;      // rgba32f, the short ("fast") history: rgb mean, a mean of Y^2 (YCoCg luma), read
+AG_CONST kAcBindingFastOut = 16;     // rgba32f, the short history, written
+AG_CONST kAcBindingDebugPos = 14;    // rgba32f, where the history was fetched: xy old image position, z solver iterations, w residual (frame dump only)
 
 // Each accumulate invocation handles a row of pixels: lavapipe pays a fixed
 // cost per invocation (about 11 ns per pixel per dispatch at one pixel each).
@@ -138,6 +139,7 @@ AG_CONST kReprojColourTests = 14u;   // the bits that need the short history or 
 AG_CONST kTmBindingFrame = 0;     // uniform FrameUniforms
 AG_CONST kTmBindingInput = 1;     // storage image rgba32f, read
 AG_CONST kTmBindingOutput = 2;    // storage image rgba8, written
+AG_CONST kTonemapPixelsPerInvocation = 4;  // a row of pixels an invocation, as accumulate
 
 // Specialisation constants of the raytrace pipeline. Scene sizes become
 // compile-time constants so llvmpipe can unroll the intersection loops.

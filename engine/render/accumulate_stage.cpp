@@ -11,7 +11,7 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
   const auto image = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
   const std::vector<VkDescriptorType> bindings = {
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kAcBindingFrame
-      image, image,                       // colour, distance
+      image,                              // colour (and distance)
       image, image,                       // history in, count in
       image, image,                       // history out, count out
       image,                              // mask
@@ -47,7 +47,6 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
                             {
                                 {gpu::kAcBindingFrame, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, frame_uniforms[slot]},
                                 {gpu::kAcBindingColour, image, VK_NULL_HANDLE, in.colour->view},
-                                {gpu::kAcBindingDistance, image, VK_NULL_HANDLE, in.distance->view},
                                 {gpu::kAcBindingHistIn, image, VK_NULL_HANDLE, h.colour[parity].view},
                                 {gpu::kAcBindingCountIn, image, VK_NULL_HANDLE, h.count[parity].view},
                                 {gpu::kAcBindingHistOut, image, VK_NULL_HANDLE, h.colour[1 - parity].view},

@@ -50,7 +50,7 @@ bool traces_chain(const Scene& scene, const RenderSettings& s) {
 
 RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, const RenderSettings& s,
                                     VkDescriptorPool pool, const std::vector<VkBuffer>& frame_uniforms,
-                                    const vk::Image& colour, const vk::Image& distance, const vk::Image& target,
+                                    const vk::Image& colour, const vk::Image& target,
                                     const vk::Image& chain) {
   RaytraceStage st;
   // The loader caps the counts at the block's sizes.
@@ -86,7 +86,6 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kRtBindingFrame
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kRtBindingScene
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kRtBindingColour
-      VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kRtBindingDistance
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kRtBindingTarget
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kRtBindingChain
   };
@@ -122,8 +121,6 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
                               {gpu::kRtBindingFrame, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, frame_uniforms[i]},
                               {gpu::kRtBindingScene, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, st.scene.buffer},
                               {gpu::kRtBindingColour, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, colour.view},
-                              {gpu::kRtBindingDistance, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE,
-                               distance.view},
                               {gpu::kRtBindingTarget, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, target.view},
                               {gpu::kRtBindingChain, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, chain.view},
                           });

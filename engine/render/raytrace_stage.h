@@ -31,7 +31,7 @@ bool traces_chain(const Scene& scene, const RenderSettings& s);
 // target and chain: the chain's images (1x1 stand-ins when traces_chain is false).
 RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, const RenderSettings& s,
                                     VkDescriptorPool pool, const std::vector<VkBuffer>& frame_uniforms,
-                                    const vk::Image& colour, const vk::Image& distance, const vk::Image& target,
+                                    const vk::Image& colour, const vk::Image& target,
                                     const vk::Image& chain);
 // Records every pass, with the barrier between passes (each blends into the
 // colour the previous one wrote).

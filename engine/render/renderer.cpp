@@ -114,7 +114,6 @@ void Renderer::create_size_dependent() {
       settings_.accumulate == gpu::kAccumReproject ? settings_.reproject_flags & gpu::kReprojColourTests : 0u;
   const bool fast = (colour_tests & (gpu::kReprojClip | gpu::kReprojClamp)) != 0;
   colour_ = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32G32B32A32_SFLOAT);
-  distance_ = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32_SFLOAT);
   // The specular chain's images; 1x1 stand-ins keep the descriptors valid where
   // no frame traces chains (no mirror or glass, or the paper's reprojection).
   target_ = vk::create_storage_image(ctx_, chain ? w : 1, chain ? h : 1, VK_FORMAT_R32G32B32A32_SFLOAT);
@@ -140,7 +139,6 @@ void Renderer::create_size_dependent() {
   const VkBufferUsageFlags dst = VK_BUFFER_USAGE_TRANSFER_DST_BIT;
   const VkDeviceSize n = VkDeviceSize(w) * h;
   readback_raw_ = vk::create_host_buffer(ctx_, n * 16, dst);
-  readback_distance_ = vk::create_host_buffer(ctx_, n * 4, dst);
   if (acc) {
     readback_colour_ = vk::create_host_buffer(ctx_, n * 16, dst);
     readback_mask_ = vk::create_host_buffer(ctx_, n * 4, dst);
@@ -155,11 +153,11 @@ void Renderer::create_size_dependent() {
 
   std::vector<VkBuffer> uniform_buffers;
   for (auto& slot : slots_) uniform_buffers.push_back(slot.uniforms.buffer);
-  raytrace_ = create_raytrace_stage(ctx_, scene_, settings_, descriptor_pool_, uniform_buffers, colour_, distance_,
-                                    target_, chain_);
+  raytrace_ = create_raytrace_stage(ctx_, scene_, settings_, descriptor_pool_, uniform_buffers, colour_, target_,
+                                    chain_);
   if (acc)
     accumulate_ = create_accumulate_stage(ctx_, settings_.accumulate, dbg, descriptor_pool_, uniform_buffers,
-                                          {&colour_, &distance_, &history_, &mask_, &debug_colour_, &debug_distance_,
+                                          {&colour_, &history_, &mask_, &debug_colour_, &debug_distance_,
                                            &debug_position_, chain, colour_tests, raytrace_.scene.buffer, &target_,
                                            &chain_});
   if (settings_.tonemap) {
@@ -177,7 +175,7 @@ void Renderer::create_size_dependent() {
   begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
   VK_CHECK(vkBeginCommandBuffer(cmd, &begin));
   std::vector<vk::ImageBarrier> init;
-  for (const vk::Image* img : {&colour_, &distance_, &target_, &chain_, &history_.colour[0], &history_.colour[1],
+  for (const vk::Image* img : {&colour_, &target_, &chain_, &history_.colour[0], &history_.colour[1],
                                &history_.count[0], &history_.count[1], &history_.chain[0], &history_.chain[1],
                                &history_.fast[0], &history_.fast[1], &mask_,
                                &debug_colour_, &debug_distance_, &debug_position_, &ldr_})
@@ -199,13 +197,13 @@ void Renderer::destroy_size_dependent() {
   destroy(ctx_, tonemap_);
   destroy(ctx_, accumulate_);
   destroy(ctx_, raytrace_);
-  for (vk::Buffer* b : {&readback_raw_, &readback_distance_, &readback_colour_, &readback_ldr_, &readback_mask_, &readback_count_,
+  for (vk::Buffer* b : {&readback_raw_, &readback_colour_, &readback_ldr_, &readback_mask_, &readback_count_,
                         &readback_debug_colour_, &readback_debug_distance_, &readback_debug_position_})
     vk::destroy(ctx_, *b);
   for (vk::Image* img : {&ldr_, &debug_position_, &debug_distance_, &debug_colour_, &mask_, &history_.fast[1],
                          &history_.fast[0], &history_.chain[1],
                          &history_.chain[0], &history_.count[1], &history_.count[0], &history_.colour[1],
-                         &history_.colour[0], &chain_, &target_, &distance_, &colour_})
+                         &history_.colour[0], &chain_, &target_, &colour_})
     vk::destroy(ctx_, *img);
   VK_CHECK(vkResetDescriptorPool(ctx_.device, descriptor_pool_, 0));
 }
@@ -261,9 +259,8 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
 
   // Raytrace overwrites colour and distance, which the previous frame's
   // accumulate, tonemap and copies read.
-  vk::ImageBarrier before_raytrace[] = {before_write(colour_), before_write(distance_), before_write(target_),
-                                        before_write(chain_)};
-  vk::image_barriers(ctx_, cmd, before_raytrace, 4);
+  vk::ImageBarrier before_raytrace[] = {before_write(colour_), before_write(target_), before_write(chain_)};
+  vk::image_barriers(ctx_, cmd, before_raytrace, 3);
   vk::begin_stage(ctx_, cmd, slot.timer, kStageRaytrace);
   record_raytrace(ctx_, cmd, raytrace_, slot_index, colour_, w, h);
   vk::end_stage(ctx_, cmd, slot.timer, kStageRaytrace);
@@ -274,7 +271,7 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
     // the previous frame's accumulate wrote; it overwrites the other history
     // set, the mask and the debug images, which earlier frames read.
     vk::ImageBarrier before_accumulate[] = {
-        before_read(colour_),            before_read(distance_),
+        before_read(colour_),
         before_read(target_),            before_read(chain_),
         before_read(history_.colour[p]), before_read(history_.count[p]),
         before_read(history_.chain[p]),  before_read(history_.fast[p]),
@@ -283,7 +280,7 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
         before_write(mask_),             before_write(debug_colour_),
         before_write(debug_distance_),   before_write(debug_position_),
     };
-    vk::image_barriers(ctx_, cmd, before_accumulate, 16);
+    vk::image_barriers(ctx_, cmd, before_accumulate, 15);
     vk::begin_stage(ctx_, cmd, slot.timer, kStageAccumulate);
     const AccumulateOutputs outputs = dump ? kAccumWithDebug : readback ? kAccumWithMask : kAccumHistoryOnly;
     record_accumulate(cmd, accumulate_, slot_index, p, still, outputs, w, h);
@@ -306,8 +303,7 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
   if (readback) {
     // The copies read what the stages wrote, in the copy layout; afterwards
     // the images return to GENERAL for the next frame's shaders.
-    std::vector<std::pair<const vk::Image*, const vk::Buffer*>> copies = {{&colour_, &readback_raw_},
-                                                                          {&distance_, &readback_distance_}};
+    std::vector<std::pair<const vk::Image*, const vk::Buffer*>> copies = {{&colour_, &readback_raw_}};
     if (acc) {
       copies.push_back({&hist_out, &readback_colour_});
       copies.push_back({&mask_, &readback_mask_});
@@ -450,9 +446,13 @@ FrameImages Renderer::read_back() const {
   out.height = settings_.height;
   const size_t n = size_t(out.width) * out.height;
   copy_out(readback_raw_, out.raw, 4 * n);
-  copy_out(readback_distance_, out.distance, n);
-  // The raytrace stage negates the distance of pixels with a specular chain (shared.h).
-  for (float& d : out.distance) d = std::abs(d);
+  // The raw colour's alpha is the first-hit distance, negated where the pixel
+  // has a specular chain (shared.h); the raw output is an opaque image.
+  out.distance.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    out.distance[i] = std::abs(out.raw[4 * i + 3]);
+    out.raw[4 * i + 3] = 1.0f;
+  }
   if (accumulating()) {
     copy_out(readback_colour_, out.colour, 4 * n);
     // The history keeps its distance in alpha; the output is an opaque image.

@@ -144,15 +144,14 @@ class Renderer {
   std::optional<CameraPose> previous_pose_;
   std::optional<uint32_t> previous_frame_;
 
-  vk::Image colour_;    // rgba32f, raytrace output
-  vk::Image distance_;  // r32f, raytrace output
+  vk::Image colour_;    // rgba32f, raytrace output: rgb colour, a first-hit distance (shared.h)
   HistoryImages history_;
   vk::Image mask_;      // r32ui, accumulate output
   vk::Image debug_colour_, debug_distance_, debug_position_;  // reprojected history (1x1 unless debug outputs)
   vk::Image target_;    // rgba32f, raytrace output: the specular chain's target (1x1 without chains)
   vk::Image chain_;     // r32ui, raytrace output: the specular chain (1x1 without chains)
   vk::Image ldr_;       // rgba8, tonemap output
-  vk::Buffer readback_raw_, readback_distance_, readback_colour_, readback_ldr_, readback_mask_, readback_count_;
+  vk::Buffer readback_raw_, readback_colour_, readback_ldr_, readback_mask_, readback_count_;
   vk::Buffer readback_debug_colour_, readback_debug_distance_, readback_debug_position_;
 
   RaytraceStage raytrace_;

@@ -31,7 +31,8 @@ TonemapStage create_tonemap_stage(const vk::Context& ctx, VkDescriptorPool pool,
 
 void record_tonemap(VkCommandBuffer cmd, const TonemapStage& st, uint32_t slot, uint32_t input, uint32_t width,
                     uint32_t height) {
-  vk::dispatch_2d(cmd, st.pipeline, st.sets[slot * kTonemapInputs + input], width, height, gpu::kTileX, gpu::kTileY);
+  vk::dispatch_2d(cmd, st.pipeline, st.sets[slot * kTonemapInputs + input], width, height,
+                  gpu::kTileX * gpu::kTonemapPixelsPerInvocation, gpu::kTileY);
 }
 
 void destroy(const vk::Context& ctx, TonemapStage& st) {
