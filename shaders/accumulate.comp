@@ -97,25 +97,32 @@ vec3 chain_residual(vec2 x, uint chain, vec3 c_old, vec3 q, bool q_sky, out floa
 
 // Gauss-Newton in the old image from the guess x: the residual is a smooth
 // function of x wherever the chain holds, and zero at the old pixel that saw Q
-// through it. The Jacobian by forward differences (2 more replays), computed
-// on the first step and refreshed on the third only (a chord method: near the
-// solution the Jacobian hardly changes, and each replay costs).
-// True when it converged: the last step under 1e-3 px and the residual, as an
-// angle seen from the last vertex, under kSolveTolerance.
+// through it. The Jacobian by forward differences (2 more replays) on the first
+// step, and again on the third only where the second step was still long (a
+// chord method: near the solution the Jacobian hardly changes, and each replay
+// costs). Converged when the next step would be under 1e-3 px: where the
+// residual just computed is already under the tolerance x stays there, so no
+// replay is spent to check it again
+// (the old solver took that step and replayed once more: 8 replays for the
+// usual pixel, now 5).
+// True when it converged and the residual, as an angle seen from the last
+// vertex, is under kSolveTolerance.
 const uint kSolveIterations = 6u;
 const float kSolveStep = 0.05;       // px, the difference step
 const float kSolveTolerance = 1e-4;  // rad, about a tenth of a pixel at 720p and 40 degrees
 const float kSolveMaxMove = 8.0;     // px per step: a damped step stays in the chain's basin
+const float kSolveDone = 1e-3;       // px: a step this short ends the solve
+const float kSolveRefresh = 0.05;    // px: a second step longer than this refreshes the Jacobian
 bool solve_chain(inout vec2 x, uint chain, vec3 c_old, vec3 q, bool q_sky, out float len, out vec2 stats) {
   stats = vec2(0.0);
   vec3 jx = vec3(0.0), jy = vec3(0.0);
   float a = 0.0, b = 0.0, c = 0.0, det = 0.0;
-  for (uint it = 0u; it < kSolveIterations; ++it) {
+  float last_move = 0.0;
+  for (uint it = 0u; it <= kSolveIterations; ++it) {
     bool ok0;
-    float l0;
-    vec3 r = chain_residual(x, chain, c_old, q, q_sky, l0, ok0);
+    vec3 r = chain_residual(x, chain, c_old, q, q_sky, len, ok0);
     if (!ok0) return false;
-    if (it == 0u || it == 2u) {
+    if (it == 0u || (it == 2u && last_move > kSolveRefresh)) {
       bool okx, oky;
       float lx, ly;
       jx = (chain_residual(x + vec2(kSolveStep, 0.0), chain, c_old, q, q_sky, lx, okx) - r) / kSolveStep;
@@ -130,15 +137,23 @@ bool solve_chain(inout vec2 x, uint chain, vec3 c_old, vec3 q, bool q_sky, out f
     vec2 g = vec2(dot(jx, r), dot(jy, r));
     vec2 step = -vec2(c * g.x - b * g.y, a * g.y - b * g.x) / det;
     float moved = length(step);
+    // Converged, or out of steps: the residual just computed decides. Seen
+    // through a curved mirror a step of 1e-3 px can still move the residual by
+    // more than the tolerance: then the last step is taken and checked.
+    if (moved < kSolveDone || it == kSolveIterations) {
+      stats.y = length(r) / (q_sky ? 1.0 : max(len, 1e-30));
+      if (stats.y < kSolveTolerance || moved >= kSolveDone) return stats.y < kSolveTolerance;
+      x += step;
+      r = chain_residual(x, chain, c_old, q, q_sky, len, ok0);
+      stats.y = length(r) / (q_sky ? 1.0 : max(len, 1e-30));
+      return ok0 && stats.y < kSolveTolerance;
+    }
     if (moved > kSolveMaxMove) step *= kSolveMaxMove / moved;
     x += step;
+    last_move = moved;
     stats.x = float(it + 1u);
-    if (moved < 1e-3) break;
   }
-  bool ok;
-  vec3 r = chain_residual(x, chain, c_old, q, q_sky, len, ok);
-  stats.y = length(r) / (q_sky ? 1.0 : max(len, 1e-30));
-  return ok && stats.y < kSolveTolerance;
+  return false;  // not reached
 }
 
 // The paper's reprojection, and through the chain for mirror and glass pixels.
