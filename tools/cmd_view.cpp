@@ -10,6 +10,7 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include "camera/camera_path.h"
@@ -124,6 +125,7 @@ int run_view(ViewCommand& c) {
   s.tonemap = true;
   s.debug_outputs = true;  // F9
   VkPresentModeKHR present_mode = present::parse_present_mode(c.present);
+
   std::multimap<uint32_t, present::InputEvent> script;
   if (!c.script.empty()) script = read_script(c.script);
 
@@ -207,7 +209,33 @@ int run_view(ViewCommand& c) {
     }
   };
 
+  // On lavapipe vkQueuePresentKHR returns once all work queued before it is
+  // done (Mesa's software present submits its own work behind the frame's and
+  // waits for it, then copies the image to the window), so the main thread
+  // sits here for most of the frame. Presenting frame N-1 after submitting
+  // frame N was tried: the present then waits for N as well (measured: no
+  // change, docs/performance.md).
+  std::optional<uint32_t> pending;  // a swapchain image rendered but not yet presented
+  VkResult last_acquire = VK_SUCCESS;
+  auto present_pending = [&] {
+    if (!pending) return;
+    uint32_t image = *pending;
+    pending.reset();
+    VkPresentInfoKHR pi{VK_STRUCTURE_TYPE_PRESENT_INFO_KHR};
+    pi.waitSemaphoreCount = 1;
+    pi.pWaitSemaphores = &sc.rendered[image];
+    pi.swapchainCount = 1;
+    pi.pSwapchains = &sc.swapchain;
+    pi.pImageIndices = &image;
+    VkResult pr = vkQueuePresentKHR(ctx.queue, &pi);
+    if (pr == VK_ERROR_OUT_OF_DATE_KHR || pr == VK_SUBOPTIMAL_KHR || last_acquire == VK_SUBOPTIMAL_KHR)
+      resized = true;
+    else
+      VK_CHECK(pr);
+  };
+
   auto recreate = [&] {
+    present_pending();
     int w = 0, h = 0;
     window.framebuffer_size(w, h);
     if (w == 0 || h == 0) return;
@@ -222,6 +250,22 @@ int run_view(ViewCommand& c) {
   const bool scripted = !c.script.empty();
   auto t_start = std::chrono::steady_clock::now(), t_last = t_start, t_title = t_start;
   uint32_t iteration = 0, rendered = 0, frames_since_title = 0;
+  // The steady rate leaves out the first frames: their first touch of every
+  // image and the driver's lazy work (about 3 frames on lavapipe), and the
+  // window's first map. The main thread's time per phase over those frames
+  // says what the recording, submission and presentation cost beside the
+  // device's own work (which shows as the wait for a free frame slot).
+  const uint32_t kStartupFrames = 10;
+  using Clock = std::chrono::steady_clock;
+  auto t_steady = t_start;
+  double phase_wait = 0, phase_acquire = 0, phase_submit = 0, phase_present = 0, phase_other = 0;
+  auto ms_since = [](Clock::time_point& t) {
+    auto now = Clock::now();
+    double ms = std::chrono::duration<double, std::milli>(now - t).count();
+    t = now;
+    return ms;
+  };
+  Clock::time_point t_phase = Clock::now();
   while (!quit && !window.should_close()) {
     window.poll();
     for (auto [it, end] = script.equal_range(iteration); it != end; ++it) window.on_input(it->second);
@@ -235,6 +279,7 @@ int run_view(ViewCommand& c) {
     int w = 0, h = 0;
     window.framebuffer_size(w, h);
     if (w == 0 || h == 0 || paused) {  // minimised or paused: render nothing
+      present_pending();
       window.wait(0.05);
       ++iteration;
       continue;
@@ -270,15 +315,21 @@ int run_view(ViewCommand& c) {
     }
 
     CameraPose pose = fly.pose();
+    const bool steady = rendered >= kStartupFrames;
+    if (rendered == kStartupFrames) t_steady = Clock::now();
+    double other_ms = ms_since(t_phase);
     uint32_t slot = renderer.wait_next_slot();
+    double wait_ms = ms_since(t_phase);
     uint32_t image = 0;
     VkResult acq = vkAcquireNextImageKHR(ctx.device, sc.swapchain, UINT64_MAX, sc.acquired[slot], VK_NULL_HANDLE,
                                          &image);
+    double acquire_ms = ms_since(t_phase);
     if (acq == VK_ERROR_OUT_OF_DATE_KHR) {
       resized = true;
       continue;
     }
     if (acq != VK_SUBOPTIMAL_KHR) VK_CHECK(acq);
+    last_acquire = acq;
 
     present::Swapchain* scp = &sc;
     PresentHook hook{sc.acquired[slot], sc.rendered[image], [&, scp, image](VkCommandBuffer cmd, const vk::Image& ldr) {
@@ -292,17 +343,17 @@ int run_view(ViewCommand& c) {
 #ifdef AFTERGLOW_HAS_RENDERDOC
     if (rdoc_frame) rdoc->EndFrameCapture(nullptr, nullptr);
 #endif
-    VkPresentInfoKHR pi{VK_STRUCTURE_TYPE_PRESENT_INFO_KHR};
-    pi.waitSemaphoreCount = 1;
-    pi.pWaitSemaphores = &sc.rendered[image];
-    pi.swapchainCount = 1;
-    pi.pSwapchains = &sc.swapchain;
-    pi.pImageIndices = &image;
-    VkResult pr = vkQueuePresentKHR(ctx.queue, &pi);
-    if (pr == VK_ERROR_OUT_OF_DATE_KHR || pr == VK_SUBOPTIMAL_KHR || acq == VK_SUBOPTIMAL_KHR)
-      resized = true;
-    else
-      VK_CHECK(pr);
+    double submit_ms = ms_since(t_phase);
+    pending = image;
+    present_pending();
+    double present_ms = ms_since(t_phase);
+    if (steady) {
+      phase_other += other_ms;
+      phase_wait += wait_ms;
+      phase_acquire += acquire_ms;
+      phase_submit += submit_ms;
+      phase_present += present_ms;
+    }
     if (capturing) captured.push_back(pose);
 
     if (shot || dump) {
@@ -349,15 +400,28 @@ int run_view(ViewCommand& c) {
     }
     if (c.max_frames && rendered >= c.max_frames) break;
   }
+  present_pending();
   renderer.finish();
   if (capturing) {
     write_camera_path(c.capture_file, captured, &capture_settings, c.flags.scene);
     std::printf("captured %zu frames to %s\n", captured.size(), c.capture_file.c_str());
   }
-  double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  auto t_end = std::chrono::steady_clock::now();
+  double secs = std::chrono::duration<double>(t_end - t_start).count();
   std::printf("viewed %u frames in %.2f s: %.1f fps at %ux%u, %u spp, %s\n", rendered, secs, rendered / secs,
               renderer.settings().width, renderer.settings().height, renderer.settings().spp,
               accumulate_name(renderer.accumulate()));
+  if (rendered > kStartupFrames + 1) {
+    // Frames kStartupFrames+1 .. rendered, from the start of the first of them
+    // to the device's end of the last (finish() above waited for it).
+    const uint32_t n = rendered - kStartupFrames;
+    double steady_s = std::chrono::duration<double>(t_end - t_steady).count();
+    std::printf("steady: %.1f fps over frames %u-%u (the first %u left out: first touch and the driver's lazy work); "
+                "main thread per frame: waiting for a free frame slot %.2f ms, acquire %.2f ms, record + submit "
+                "%.2f ms, present %.2f ms, input and the rest %.2f ms\n",
+                n / steady_s, kStartupFrames + 1, rendered, kStartupFrames, phase_wait / n, phase_acquire / n,
+                phase_submit / n, phase_present / n, phase_other / n);
+  }
   vkDeviceWaitIdle(ctx.device);
   present::destroy(ctx, sc);
   return validation_status(ctx);
