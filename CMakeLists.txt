@@ -70,6 +70,7 @@ add_library(afterglow_engine STATIC
   engine/vk/pipeline.cpp
   engine/vk/pipeline_cache.cpp
   engine/vk/timer.cpp
+  engine/vk/oneshot.cpp
   engine/scene/loader.cpp
   engine/scene/features.cpp
   engine/camera/camera.cpp

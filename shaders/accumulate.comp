@@ -25,7 +25,7 @@ bool colour_test(uint bit) { return (kColour & bit) != 0u; }
 bool fast_history() { return (kColour & (kReprojClip | kReprojClamp)) != 0u; }
 
 layout(std140, binding = kAcBindingFrame) uniform FrameBlock { FrameUniforms u; };
-layout(binding = kAcBindingColour, rgba32f) uniform readonly image2D in_colour;
+layout(std430, binding = kAcBindingColour) readonly buffer RawBlock { vec4 raw_colour[]; };
 layout(binding = kAcBindingHistIn, rgba32f) uniform readonly image2D hist_in;
 layout(binding = kAcBindingCountIn, r32f) uniform readonly image2D count_in;
 layout(binding = kAcBindingHistOut, rgba32f) uniform writeonly image2D hist_out;
@@ -296,7 +296,8 @@ vec4 neighbourhood(ivec2 pix) {
   float sum2 = 0.0;
   for (int dy = -1; dy <= 1; ++dy)
     for (int dx = -1; dx <= 1; ++dx) {
-      vec3 c = imageLoad(in_colour, clamp(pix + ivec2(dx, dy), ivec2(0), ivec2(u.width, u.height) - 1)).rgb;
+      ivec2 q = clamp(pix + ivec2(dx, dy), ivec2(0), ivec2(u.width, u.height) - 1);
+      vec3 c = raw_colour[q.y * u.width + q.x].rgb;
       c = is_finite3(c) ? c : vec3(0.0);
       sum += c;
       float y = to_ycocg(c).x;
@@ -308,7 +309,7 @@ vec4 neighbourhood(ivec2 pix) {
 }
 
 void accumulate_pixel(ivec2 pix) {
-  vec4 raw = imageLoad(in_colour, pix);
+  vec4 raw = raw_colour[pix.y * u.width + pix.x];
   vec3 c = raw.rgb;
   // With chains the history keeps the length of the path to what the pixel
   // shows, which is the first-hit distance where there is no specular vertex.

@@ -24,10 +24,15 @@ bool has(uint feature) { return (kFeatures & feature) != 0u; }
 
 layout(std140, binding = kRtBindingFrame) uniform FrameBlock { FrameUniforms u; };
 layout(std140, binding = kRtBindingScene) uniform SceneBlock { SceneUniforms scene; };
-layout(binding = kRtBindingColour, rgba32f) uniform image2D out_colour;  // read from the second pass on
+layout(std430, binding = kRtBindingColour) buffer RawBlock { vec4 raw[]; };  // read from the second pass on
 layout(push_constant) uniform PassBlock { RaytracePass pass; };
 layout(binding = kRtBindingTarget, rgba32f) uniform writeonly image2D out_target;  // with kFeatureChain
 layout(binding = kRtBindingChain, r32ui) uniform writeonly uimage2D out_chain;     // with kFeatureChain
+layout(std430, binding = kRtBindingRayCount) buffer RayCountBlock { uint ray_count[kRayCounts]; };  // with kFeatureCountRays
+uint rays[kRayCounts] = uint[kRayCounts](0u, 0u, 0u);  // this invocation's, with kFeatureCountRays
+void count_ray(uint kind) {
+  if (has(kFeatureCountRays)) rays[kind] += 1u;
+}
 
 #include "chain.glsl"
 
@@ -178,6 +183,7 @@ vec3 trace_path(vec3 o, vec3 d, inout uint rng, out Hit first, out bool first_va
   vec3 prev_p = vec3(0.0);
   for (uint depth = 0u; depth < kMaxDepth; ++depth) {
     Hit h;
+    count_ray(kRayCountPath);
     if (!closest_hit(o, d, h)) {
       radiance += throughput * sky_radiance(d);
       break;
@@ -215,6 +221,7 @@ vec3 trace_path(vec3 o, vec3 d, inout uint rng, out Hit first, out bool first_va
         float cos_l = dot(n, ls.dir);
         if (ls.valid && cos_l > 0.0) {
           Hit sh;
+          count_ray(kRayCountShadow);
           // Anything in between, glass included, blocks it (no caustics by light sampling).
           if (closest_hit(spawn_origin(h, n, ls.dir), ls.dir, sh) && sh.material == scene.lights[ls.light].material) {
             float w = power_heuristic(ls.pdf, cos_l / kPi);
@@ -250,7 +257,10 @@ void trace_chain(vec3 d, Hit h, bool hit, out vec4 target, out uint chain) {
   float len = 0.0;
   vec3 o = u.cam_origin.xyz;
   for (uint v = 0u; v <= kChainVertices; ++v) {
-    if (v > 0u) hit = closest_hit(o, d, h);
+    if (v > 0u) {
+      count_ray(kRayCountChain);
+      hit = closest_hit(o, d, h);
+    }
     if (!hit) {
       target = vec4(d, kInfinity);  // the sky: a point at infinity, only its direction
       return;
@@ -316,7 +326,7 @@ void main() {
   // Passes of equal size: the running mean of the passes' means. The first
   // pass's distance stays.
   if (pass.pass > 0u) {
-    vec4 before = imageLoad(out_colour, ivec2(pix));
+    vec4 before = raw[pixel_index];
     colour = mix(before.rgb, colour, 1.0 / float(pass.pass + 1u));
     distance = before.a;
   }
@@ -335,5 +345,7 @@ void main() {
       distance = -distance;  // shared.h: this pixel has a chain
     }
   }
-  imageStore(out_colour, ivec2(pix), vec4(colour, distance));
+  raw[pixel_index] = vec4(colour, distance);
+  if (has(kFeatureCountRays))
+    for (uint k = 0u; k < kRayCounts; ++k) atomicAdd(ray_count[k], rays[k]);
 }

@@ -41,12 +41,22 @@ struct RaytracePass {
 // Descriptor set 0 of the raytrace stage.
 AG_CONST kRtBindingFrame = 0;     // uniform FrameUniforms
 AG_CONST kRtBindingScene = 1;     // uniform SceneUniforms
-// rgb the colour, a the first-hit distance of sample 0 (negative: the pixel has
-// a specular chain, see below). One texel for both: on lavapipe each image
-// store writes lane by lane, and each image read is an indirect call.
-AG_CONST kRtBindingColour = 2;    // storage image rgba32f, written
+// The raw colour: a storage buffer of vec4 per pixel, row by row (the pixel
+// at x, y is element y * width + x): rgb the colour, a the first-hit distance
+// of sample 0 (negative: the pixel has a specular chain, see below). It lives
+// within the frame (raytrace to accumulate or tonemap), so a buffer, not an
+// image: on lavapipe an image store is an indirect call that converts and
+// writes lane by lane, about 20 ms for this store at 1280x720, a buffer store
+// about 4 (docs/performance.md). The history, which lives across frames,
+// stays in storage images.
+AG_CONST kRtBindingColour = 2;    // storage buffer vec4[width * height], written (read from the second pass on)
 AG_CONST kRtBindingTarget = 3;    // storage image rgba32f, written with kFeatureChain (see below)
 AG_CONST kRtBindingChain = 4;     // storage image r32ui, written with kFeatureChain
+AG_CONST kRtBindingRayCount = 5;  // storage buffer of kRayCount* uints, added to with kFeatureCountRays
+AG_CONST kRayCountPath = 0u;      // path segments (the camera ray and every bounce)
+AG_CONST kRayCountShadow = 1u;    // light sampling's shadow rays
+AG_CONST kRayCountChain = 2u;     // rays of the specular chain (kFeatureChain)
+AG_CONST kRayCounts = 3u;
 
 // The specular chain of a pixel (primary surface replacement). For sample 0's
 // camera ray the raytrace stage also follows the specular vertices
@@ -61,7 +71,7 @@ AG_CONST kRtBindingChain = 4;     // storage image r32ui, written with kFeatureC
 // vertex, Q is the first hit. The reprojection finds Q again from the old
 // camera through the same chain (accumulate.comp). Only pixels with a chain
 // write the two images (on lavapipe the two stores cost about 30 ms a 720p
-// frame if every pixel makes them); the distance image says which: its value
+// frame if every pixel makes them); the raw colour's distance says which: it
 // is negated (-t, t > 0) where the pixel has a chain. read_back restores it.
 AG_CONST kChainVertices = 3u;
 AG_CONST kChainBits = 10u;
@@ -82,7 +92,7 @@ AG_CONST kMaxLights = 16;
 
 // Descriptor set 0 of the reprojection-accumulate stage.
 AG_CONST kAcBindingFrame = 0;        // uniform FrameUniforms
-AG_CONST kAcBindingColour = 1;       // rgba32f, this frame's raw colour and first-hit distance (kRtBindingColour), read
+AG_CONST kAcBindingColour = 1;       // storage buffer, this frame's raw colour and first-hit distance (kRtBindingColour), read
 // History colour and distance share one texel (rgb, a = first-hit distance of
 // the frame that wrote it): the reprojection reads four neighbours, and on
 // lavapipe every image read costs about 2.5 ms per 1280x720 pass.
@@ -137,8 +147,10 @@ AG_CONST kReprojColourTests = 14u;   // the bits that need the short history or 
 
 // Descriptor set 0 of the tonemap stage.
 AG_CONST kTmBindingFrame = 0;     // uniform FrameUniforms
-AG_CONST kTmBindingInput = 1;     // storage image rgba32f, read
+AG_CONST kTmBindingInput = 1;     // storage image rgba32f, read (the accumulated colour)
 AG_CONST kTmBindingOutput = 2;    // storage image rgba8, written
+AG_CONST kTmBindingRaw = 3;       // storage buffer, the raw colour (kRtBindingColour), read without accumulation
+AG_CONST kSpecTmFromRaw = 0;      // 1: tonemap the raw colour buffer instead of the input image
 AG_CONST kTonemapPixelsPerInvocation = 4;  // a row of pixels an invocation, as accumulate
 
 // Specialisation constants of the raytrace pipeline. Scene sizes become
@@ -172,6 +184,9 @@ AG_CONST kFeatureLightSampling = 512u;
 // A setting: raytrace also writes the specular chain of sample 0 (the target
 // and chain images), for the reprojection through mirrors and glass.
 AG_CONST kFeatureChain = 1024u;
+// A measurement switch: raytrace counts the rays it casts (kRtBindingRayCount),
+// for segments per second against the FMA ceiling. Never in a timed frame.
+AG_CONST kFeatureCountRays = 2048u;
 
 // Material flags (Material.flags).
 AG_CONST kMatChecker = 1u;   // diffuse albedo is a 3D checkerboard of albedo / albedo2

@@ -12,6 +12,8 @@ layout(local_size_x = kTileX, local_size_y = kTileY) in;
 layout(std140, binding = kTmBindingFrame) uniform FrameBlock { FrameUniforms u; };
 layout(binding = kTmBindingInput, rgba32f) uniform readonly image2D in_colour;
 layout(binding = kTmBindingOutput, rgba8) uniform writeonly image2D out_ldr;
+layout(std430, binding = kTmBindingRaw) readonly buffer RawBlock { vec4 raw[]; };
+layout(constant_id = kSpecTmFromRaw) const uint kFromRaw = 0;
 
 vec3 srgb_encode(vec3 linear) {
   vec3 c = clamp(linear, 0.0, 1.0);
@@ -19,7 +21,7 @@ vec3 srgb_encode(vec3 linear) {
 }
 
 void tonemap_pixel(ivec2 pix) {
-  vec3 c = imageLoad(in_colour, pix).rgb * u.exposure;
+  vec3 c = (kFromRaw != 0u ? raw[pix.y * u.width + pix.x].rgb : imageLoad(in_colour, pix).rgb) * u.exposure;
   // NaN fails every comparison; clamp() of NaN is undefined, so map it to black here.
   if (!(c.r >= 0.0 && c.g >= 0.0 && c.b >= 0.0)) c = max(c, vec3(0.0));
   imageStore(out_ldr, pix, vec4(srgb_encode(c), 1.0));

@@ -9,6 +9,7 @@
 #include "shared.h"
 #include "vk/check.h"
 #include "vk/context.h"
+#include "vk/oneshot.h"
 #include "vk/pipeline.h"
 #include "vk/resources.h"
 #include "util/error.h"
@@ -30,51 +31,9 @@ std::vector<float> device_intersections(const std::vector<Query>& queries) {
   std::memcpy(in.mapped, queries.data(), queries.size() * sizeof(Query));
   vk::ComputePipeline p = vk::create_compute_pipeline(
       ctx, "intersect_test.comp.spv", {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER}, {});
-  VkDescriptorPoolSize size{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 2};
-  VkDescriptorPoolCreateInfo pi{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
-  pi.maxSets = 1;
-  pi.poolSizeCount = 1;
-  pi.pPoolSizes = &size;
-  VkDescriptorPool pool;
-  VK_CHECK(vkCreateDescriptorPool(ctx.device, &pi, nullptr, &pool));
-  VkDescriptorSet set = vk::allocate_sets(ctx, pool, p.set_layout, 1)[0];
-  vk::write_descriptors(ctx, set, {{0, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, in.buffer},
-                                   {1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, out.buffer}});
-  VkCommandPoolCreateInfo ci{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
-  ci.queueFamilyIndex = ctx.queue_family;
-  VkCommandPool cmd_pool;
-  VK_CHECK(vkCreateCommandPool(ctx.device, &ci, nullptr, &cmd_pool));
-  VkCommandBufferAllocateInfo ai{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
-  ai.commandPool = cmd_pool;
-  ai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
-  ai.commandBufferCount = 1;
-  VkCommandBuffer cmd;
-  VK_CHECK(vkAllocateCommandBuffers(ctx.device, &ai, &cmd));
-  VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
-  VK_CHECK(vkBeginCommandBuffer(cmd, &bi));
-  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, p.pipeline);
-  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, p.layout, 0, 1, &set, 0, nullptr);
-  vkCmdDispatch(cmd, uint32_t((queries.size() + 63) / 64), 1, 1);
-  // The host reads the results after the fence.
-  VkMemoryBarrier b{VK_STRUCTURE_TYPE_MEMORY_BARRIER};
-  b.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
-  b.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
-  vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &b, 0, nullptr,
-                       0, nullptr);
-  VK_CHECK(vkEndCommandBuffer(cmd));
-  VkFenceCreateInfo fi{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
-  VkFence fence;
-  VK_CHECK(vkCreateFence(ctx.device, &fi, nullptr, &fence));
-  VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
-  si.commandBufferCount = 1;
-  si.pCommandBuffers = &cmd;
-  VK_CHECK(vkQueueSubmit(ctx.queue, 1, &si, fence));
-  VK_CHECK(vkWaitForFences(ctx.device, 1, &fence, VK_TRUE, UINT64_MAX));
+  vk::run_once(ctx, p, {in.buffer, out.buffer}, uint32_t((queries.size() + 63) / 64));
   std::vector<float> t(queries.size());
   std::memcpy(t.data(), out.mapped, t.size() * sizeof(float));
-  vkDestroyFence(ctx.device, fence, nullptr);
-  vkDestroyCommandPool(ctx.device, cmd_pool, nullptr);
-  vkDestroyDescriptorPool(ctx.device, pool, nullptr);
   vk::destroy(ctx, p);
   vk::destroy(ctx, out);
   vk::destroy(ctx, in);

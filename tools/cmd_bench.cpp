@@ -17,6 +17,7 @@
 #include "scene/features.h"
 #include "shared.h"
 #include "util/error.h"
+#include "vk/oneshot.h"
 
 namespace ag::cli {
 namespace {
@@ -26,6 +27,7 @@ struct BenchCommand {
   std::string spp_list = "1", accumulate_list = "none", alpha_list = "0.1";
   uint32_t warmup = 3, repeat = 10;
   std::string json_out;
+  bool count_rays = false, fma_ceiling = false;
 };
 
 std::vector<std::string> split(const std::string& flag, const std::string& list) {
@@ -95,6 +97,12 @@ int run_bench(BenchCommand& c) {
   std::printf("device: %s (%s)\nscene: %s  size %ux%u  max depth %u  path %s  frames %u x %u repeats (+%u warm-up)\n",
               ctx.properties.deviceName, ctx.driver_info.c_str(), c.flags.scene.c_str(), job.settings.width,
               job.settings.height, job.settings.max_depth, job.path.spec.c_str(), frames, c.repeat, c.warmup);
+  double fma_rate = 0;
+  if (c.fma_ceiling) {
+    fma_rate = vk::measure_fma_rate(ctx);
+    out["fma_per_s"] = fma_rate;
+    std::printf("FMA ceiling: %.1f G fused multiply-adds/s (shaders/fma_ceiling.comp, best of 3)\n", fma_rate * 1e-9);
+  }
   std::printf("%5s %-10s %6s | %-26s | %-26s | %-26s | %-26s | %9s\n", "spp", "accumulate", "alpha",
               "raytrace ms (med min max)", "accumulate ms", "tonemap ms", "frame wall ms", "Msamples/s");
 
@@ -142,14 +150,39 @@ int run_bench(BenchCommand& c) {
                     mode == gpu::kAccumNone ? "-" : alpha_text.c_str(), cell(rt).c_str(), cell(ac).c_str(),
                     cell(tm).c_str(), cell(wl).c_str(), msps);
         std::fflush(stdout);
-        out["configs"].push_back({{"spp", spp},
+        nlohmann::json config = {{"spp", spp},
                                   {"accumulate", accumulate_name(mode)},
                                   {"alpha", mode == gpu::kAccumNone ? std::string("-") : alpha_text},
                                   {"raytrace_ms", to_json(rt)},
                                   {"accumulate_ms", to_json(ac)},
                                   {"tonemap_ms", to_json(tm)},
                                   {"frame_wall_ms", to_json(wl)},
-                                  {"raytrace_msamples_per_s", msps}});
+                                  {"raytrace_msamples_per_s", msps}};
+        if (c.count_rays) {
+          // The same sequence once more with the counters compiled in, untimed:
+          // their atomics would slow the timed frames.
+          RenderSettings counted = s;
+          counted.count_rays = true;
+          Renderer counter(ctx, job.scene, counted);
+          for (uint32_t i = 0; i < frames; ++i) counter.submit_frame(job.pose(i), i, false);
+          counter.finish();
+          auto n = counter.ray_counts();
+          double per_frame[gpu::kRayCounts], total = 0;
+          for (uint32_t k = 0; k < gpu::kRayCounts; ++k) total += per_frame[k] = double(n[k]) / frames;
+          double ns_per_ray = rt.median * 1e6 / total;
+          std::printf("      rays a frame: %.0f path segments, %.0f shadow, %.0f chain (%.2f a pixel); %.1f Mrays/s, "
+                      "%.1f ns a ray",
+                      per_frame[gpu::kRayCountPath], per_frame[gpu::kRayCountShadow], per_frame[gpu::kRayCountChain],
+                      total / (double(s.width) * s.height), total / (rt.median * 1e3), ns_per_ray);
+          if (fma_rate > 0) std::printf(" = the time of %.0f FMAs at the ceiling", ns_per_ray * 1e-9 * fma_rate);
+          std::printf("\n");
+          config["rays_per_frame"] = {{"path", per_frame[gpu::kRayCountPath]},
+                                      {"shadow", per_frame[gpu::kRayCountShadow]},
+                                      {"chain", per_frame[gpu::kRayCountChain]}};
+          config["mrays_per_s"] = total / (rt.median * 1e3);
+          if (fma_rate > 0) config["fma_per_ray_at_ceiling"] = ns_per_ray * 1e-9 * fma_rate;
+        }
+        out["configs"].push_back(config);
       }
   if (!c.json_out.empty())
     io::write_atomically(c.json_out, [&](const std::string& temp) {
@@ -175,6 +208,11 @@ void add_bench_command(CLI::App& app, std::function<int()>& action) {
   cmd->add_option("--warmup", c->warmup, "frames rendered before timing (default 3)");
   cmd->add_option("--repeat", c->repeat, "times the camera path is rendered and timed (default 10)");
   cmd->add_option("--json", c->json_out, "write the results as JSON");
+  cmd->add_flag("--count-rays", c->count_rays,
+                "also render each configuration once more, untimed, counting the rays the raytrace stage casts");
+  cmd->add_flag("--fma-ceiling", c->fma_ceiling,
+                "first measure the device's FMA rate (shaders/fma_ceiling.comp); with --count-rays, each ray's time "
+                "is also given in FMAs at that rate");
   cmd->callback([c, &action] {
     action = [c] { return run_guarded([&] { return run_bench(*c); }); };
   });

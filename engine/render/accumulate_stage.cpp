@@ -11,7 +11,7 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
   const auto image = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
   const std::vector<VkDescriptorType> bindings = {
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kAcBindingFrame
-      image,                              // colour (and distance)
+      VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // the raw colour and distance
       image, image,                       // history in, count in
       image, image,                       // history out, count out
       image,                              // mask
@@ -46,7 +46,7 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
       vk::write_descriptors(ctx, st.sets[slot * 2 + parity],
                             {
                                 {gpu::kAcBindingFrame, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, frame_uniforms[slot]},
-                                {gpu::kAcBindingColour, image, VK_NULL_HANDLE, in.colour->view},
+                                {gpu::kAcBindingColour, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, in.raw->buffer},
                                 {gpu::kAcBindingHistIn, image, VK_NULL_HANDLE, h.colour[parity].view},
                                 {gpu::kAcBindingCountIn, image, VK_NULL_HANDLE, h.count[parity].view},
                                 {gpu::kAcBindingHistOut, image, VK_NULL_HANDLE, h.colour[1 - parity].view},

@@ -21,7 +21,7 @@ struct HistoryImages {
 };
 
 struct AccumulateInputs {
-  const vk::Image* colour;  // rgba32f: rgb colour, a first-hit distance
+  const vk::Buffer* raw;  // the raw colour buffer: rgb colour, a first-hit distance (shared.h kRtBindingColour)
   const HistoryImages* history;
   const vk::Image* mask;
   const vk::Image* debug_colour;  // may be the same as a real target when debug is off (never written)

@@ -50,7 +50,7 @@ bool traces_chain(const Scene& scene, const RenderSettings& s) {
 
 RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, const RenderSettings& s,
                                     VkDescriptorPool pool, const std::vector<VkBuffer>& frame_uniforms,
-                                    const vk::Image& colour, const vk::Image& target,
+                                    const vk::Buffer& raw, const vk::Image& target,
                                     const vk::Image& chain) {
   RaytraceStage st;
   // The loader caps the counts at the block's sizes.
@@ -85,9 +85,10 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
   const std::vector<VkDescriptorType> bindings = {
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kRtBindingFrame
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kRtBindingScene
-      VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kRtBindingColour
+      VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kRtBindingColour (the raw colour)
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kRtBindingTarget
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kRtBindingChain
+      VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kRtBindingRayCount
   };
   // Equal passes: the largest divisor of spp within the loop budget.
   const uint32_t max_per_pass =
@@ -108,39 +109,40 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
       {gpu::kSpecFeatures, (s.generic ? gpu::kFeatureAll : scene_features(scene)) |
                                (s.inject_nonfinite ? gpu::kFeatureInjectNonFinite : 0u) |
                                (s.light_sampling ? gpu::kFeatureLightSampling : 0u) |
-                               (traces_chain(scene, s) ? gpu::kFeatureChain : 0u)},
+                               (traces_chain(scene, s) ? gpu::kFeatureChain : 0u) |
+                               (s.count_rays ? gpu::kFeatureCountRays : 0u)},
       {gpu::kSpecLightCount, st.light_count},
   };
   st.pipeline = vk::create_compute_pipeline(ctx, "raytrace.comp.spv", bindings, spec, VK_NULL_HANDLE,
                                             sizeof(gpu::RaytracePass));
 
+  // Zeroed here, added to by every frame with kFeatureCountRays (host-visible: the host reads it).
+  st.ray_count = vk::create_host_buffer(ctx, gpu::kRayCounts * sizeof(uint32_t), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+  std::memset(st.ray_count.mapped, 0, gpu::kRayCounts * sizeof(uint32_t));
   st.sets = vk::allocate_sets(ctx, pool, st.pipeline.set_layout, uint32_t(frame_uniforms.size()));
   for (size_t i = 0; i < st.sets.size(); ++i) {
     vk::write_descriptors(ctx, st.sets[i],
                           {
                               {gpu::kRtBindingFrame, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, frame_uniforms[i]},
                               {gpu::kRtBindingScene, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, st.scene.buffer},
-                              {gpu::kRtBindingColour, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, colour.view},
+                              {gpu::kRtBindingColour, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, raw.buffer},
                               {gpu::kRtBindingTarget, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, target.view},
                               {gpu::kRtBindingChain, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, chain.view},
+                              {gpu::kRtBindingRayCount, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, st.ray_count.buffer},
                           });
   }
   return st;
 }
 
 void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const RaytraceStage& st, uint32_t slot,
-                     const vk::Image& colour, uint32_t width, uint32_t height) {
+                     uint32_t width, uint32_t height) {
   for (uint32_t p = 0; p < st.passes; ++p) {
     if (p > 0) {
-      // This pass reads the mean the previous one wrote, and overwrites it.
-      vk::ImageBarrier b{colour.image,
+      // This pass reads the mean the previous one wrote to the raw colour
+      // buffer, and overwrites it.
+      vk::memory_barrier(ctx, cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
                          VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT,
-                         VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
-                         VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT,
-                         VK_ACCESS_2_SHADER_STORAGE_READ_BIT | VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
-                         VK_IMAGE_LAYOUT_GENERAL,
-                         VK_IMAGE_LAYOUT_GENERAL};
-      vk::image_barrier(ctx, cmd, b);
+                         VK_ACCESS_2_SHADER_STORAGE_READ_BIT | VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT);
     }
     gpu::RaytracePass pc{p * st.samples_per_pass, p, st.row_stride, 0};
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, st.pipeline.pipeline);
@@ -152,6 +154,7 @@ void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const Raytrace
 void destroy(const vk::Context& ctx, RaytraceStage& st) {
   vk::destroy(ctx, st.pipeline);
   vk::destroy(ctx, st.scene);
+  vk::destroy(ctx, st.ray_count);
   st.sets.clear();  // freed with their pool
 }
 

@@ -16,6 +16,7 @@ namespace ag {
 struct RaytraceStage {
   vk::ComputePipeline pipeline;
   vk::Buffer scene;                       // SceneUniforms, written once
+  vk::Buffer ray_count;                   // shared.h kRayCount*: rays cast since creation (with count_rays)
   uint32_t light_count = 0;
   // The frame's spp as passes of equal size (shared.h kLoopBudgetPerPass).
   uint32_t samples_per_pass = 1, passes = 1;
@@ -28,15 +29,15 @@ struct RaytraceStage {
 // reprojection through chains is on and some object is a mirror or clear glass.
 bool traces_chain(const Scene& scene, const RenderSettings& s);
 
-// target and chain: the chain's images (1x1 stand-ins when traces_chain is false).
+// raw: the raw colour buffer (shared.h kRtBindingColour); target and chain: the chain's images (1x1 stand-ins when traces_chain is false).
 RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, const RenderSettings& s,
                                     VkDescriptorPool pool, const std::vector<VkBuffer>& frame_uniforms,
-                                    const vk::Image& colour, const vk::Image& target,
+                                    const vk::Buffer& raw, const vk::Image& target,
                                     const vk::Image& chain);
 // Records every pass, with the barrier between passes (each blends into the
-// colour the previous one wrote).
+// raw colour the previous one wrote).
 void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const RaytraceStage& st, uint32_t slot,
-                     const vk::Image& colour, uint32_t width, uint32_t height);
+                     uint32_t width, uint32_t height);
 void destroy(const vk::Context& ctx, RaytraceStage& st);
 
 }  // namespace ag

@@ -78,10 +78,11 @@ Renderer::Renderer(vk::Context& ctx, const Scene& scene, const RenderSettings& s
   VkDescriptorPoolSize sizes[] = {
       {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 16 * kFrameSlots},
       {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 48 * kFrameSlots},
+      {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 16 * kFrameSlots},  // the raw colour (every stage), the ray count
   };
   VkDescriptorPoolCreateInfo dp{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
   dp.maxSets = 8 * kFrameSlots;
-  dp.poolSizeCount = 2;
+  dp.poolSizeCount = 3;
   dp.pPoolSizes = sizes;
   VK_CHECK(vkCreateDescriptorPool(ctx.device, &dp, nullptr, &descriptor_pool_));
 
@@ -113,7 +114,8 @@ void Renderer::create_size_dependent() {
   const uint32_t colour_tests =
       settings_.accumulate == gpu::kAccumReproject ? settings_.reproject_flags & gpu::kReprojColourTests : 0u;
   const bool fast = (colour_tests & (gpu::kReprojClip | gpu::kReprojClamp)) != 0;
-  colour_ = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32G32B32A32_SFLOAT);
+  raw_ = vk::create_device_buffer(ctx_, VkDeviceSize(w) * h * 4 * sizeof(float),
+                                 VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
   // The specular chain's images; 1x1 stand-ins keep the descriptors valid where
   // no frame traces chains (no mirror or glass, or the paper's reprojection).
   target_ = vk::create_storage_image(ctx_, chain ? w : 1, chain ? h : 1, VK_FORMAT_R32G32B32A32_SFLOAT);
@@ -153,17 +155,16 @@ void Renderer::create_size_dependent() {
 
   std::vector<VkBuffer> uniform_buffers;
   for (auto& slot : slots_) uniform_buffers.push_back(slot.uniforms.buffer);
-  raytrace_ = create_raytrace_stage(ctx_, scene_, settings_, descriptor_pool_, uniform_buffers, colour_, target_,
+  raytrace_ = create_raytrace_stage(ctx_, scene_, settings_, descriptor_pool_, uniform_buffers, raw_, target_,
                                     chain_);
   if (acc)
     accumulate_ = create_accumulate_stage(ctx_, settings_.accumulate, dbg, descriptor_pool_, uniform_buffers,
-                                          {&colour_, &history_, &mask_, &debug_colour_, &debug_distance_,
+                                          {&raw_, &history_, &mask_, &debug_colour_, &debug_distance_,
                                            &debug_position_, chain, colour_tests, raytrace_.scene.buffer, &target_,
                                            &chain_});
   if (settings_.tonemap) {
     // Parity p writes history[1 - p]; without accumulation the raw colour.
-    std::array<const vk::Image*, kTonemapInputs> inputs = {acc ? &history_.colour[1] : &colour_,
-                                                           acc ? &history_.colour[0] : &colour_, &colour_};
+    TonemapInputs inputs = {{acc ? &history_.colour[1] : &target_, acc ? &history_.colour[0] : &target_}, &raw_};
     tonemap_ = create_tonemap_stage(ctx_, descriptor_pool_, uniform_buffers, inputs, ldr_);
   }
 
@@ -175,7 +176,7 @@ void Renderer::create_size_dependent() {
   begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
   VK_CHECK(vkBeginCommandBuffer(cmd, &begin));
   std::vector<vk::ImageBarrier> init;
-  for (const vk::Image* img : {&colour_, &target_, &chain_, &history_.colour[0], &history_.colour[1],
+  for (const vk::Image* img : {&target_, &chain_, &history_.colour[0], &history_.colour[1],
                                &history_.count[0], &history_.count[1], &history_.chain[0], &history_.chain[1],
                                &history_.fast[0], &history_.fast[1], &mask_,
                                &debug_colour_, &debug_distance_, &debug_position_, &ldr_})
@@ -197,13 +198,13 @@ void Renderer::destroy_size_dependent() {
   destroy(ctx_, tonemap_);
   destroy(ctx_, accumulate_);
   destroy(ctx_, raytrace_);
-  for (vk::Buffer* b : {&readback_raw_, &readback_colour_, &readback_ldr_, &readback_mask_, &readback_count_,
+  for (vk::Buffer* b : {&raw_, &readback_raw_, &readback_colour_, &readback_ldr_, &readback_mask_, &readback_count_,
                         &readback_debug_colour_, &readback_debug_distance_, &readback_debug_position_})
     vk::destroy(ctx_, *b);
   for (vk::Image* img : {&ldr_, &debug_position_, &debug_distance_, &debug_colour_, &mask_, &history_.fast[1],
                          &history_.fast[0], &history_.chain[1],
                          &history_.chain[0], &history_.count[1], &history_.count[0], &history_.colour[1],
-                         &history_.colour[0], &chain_, &target_, &colour_})
+                         &history_.colour[0], &chain_, &target_})
     vk::destroy(ctx_, *img);
   VK_CHECK(vkResetDescriptorPool(ctx_.device, descriptor_pool_, 0));
 }
@@ -259,19 +260,30 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
 
   // Raytrace overwrites colour and distance, which the previous frame's
   // accumulate, tonemap and copies read.
-  vk::ImageBarrier before_raytrace[] = {before_write(colour_), before_write(target_), before_write(chain_)};
-  vk::image_barriers(ctx_, cmd, before_raytrace, 3);
+  vk::ImageBarrier before_raytrace[] = {before_write(target_), before_write(chain_)};
+  vk::image_barriers(ctx_, cmd, before_raytrace, 2);
+  // The raw colour buffer, likewise (read by the previous frame's accumulate,
+  // tonemap or copy): a memory barrier, as it is the one buffer the stages share.
+  vk::memory_barrier(ctx_, cmd, kCompute | kCopy, kRead | kWrite | kCopyRead, kCompute, kWrite);
   vk::begin_stage(ctx_, cmd, slot.timer, kStageRaytrace);
-  record_raytrace(ctx_, cmd, raytrace_, slot_index, colour_, w, h);
+  record_raytrace(ctx_, cmd, raytrace_, slot_index, w, h);
   vk::end_stage(ctx_, cmd, slot.timer, kStageRaytrace);
   slot.recorded[kStageRaytrace] = true;
+  // Counting rays: this frame's atomic adds are visible to the host after its
+  // fence, and ordered after the previous frame's (the next frame's raytrace
+  // waits on this barrier's compute stage as well).
+  if (settings_.count_rays)
+    vk::memory_barrier(ctx_, cmd, kCompute, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
+                       kCompute | VK_PIPELINE_STAGE_2_HOST_BIT,
+                       VK_ACCESS_2_HOST_READ_BIT | VK_ACCESS_2_SHADER_STORAGE_READ_BIT | VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT);
 
+  // Accumulate, or tonemap without it, reads the raw colour raytrace wrote.
+  vk::memory_barrier(ctx_, cmd, kCompute, kWrite, kCompute, kRead);
   if (acc) {
     // Accumulate reads this frame's colour, distance and chain and the history
     // the previous frame's accumulate wrote; it overwrites the other history
     // set, the mask and the debug images, which earlier frames read.
     vk::ImageBarrier before_accumulate[] = {
-        before_read(colour_),
         before_read(target_),            before_read(chain_),
         before_read(history_.colour[p]), before_read(history_.count[p]),
         before_read(history_.chain[p]),  before_read(history_.fast[p]),
@@ -280,22 +292,23 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
         before_write(mask_),             before_write(debug_colour_),
         before_write(debug_distance_),   before_write(debug_position_),
     };
-    vk::image_barriers(ctx_, cmd, before_accumulate, 15);
+    vk::image_barriers(ctx_, cmd, before_accumulate, 14);
     vk::begin_stage(ctx_, cmd, slot.timer, kStageAccumulate);
     const AccumulateOutputs outputs = dump ? kAccumWithDebug : readback ? kAccumWithMask : kAccumHistoryOnly;
     record_accumulate(cmd, accumulate_, slot_index, p, still, outputs, w, h);
     vk::end_stage(ctx_, cmd, slot.timer, kStageAccumulate);
     slot.recorded[kStageAccumulate] = true;
   }
-  const vk::Image& output = acc ? hist_out : colour_;
 
   if (settings_.tonemap) {
-    // Tonemap reads the output colour and overwrites the rgba8 image, which
-    // the previous frame's copy or presentation read.
-    vk::ImageBarrier before_tonemap[] = {before_read(output), before_write(ldr_)};
-    vk::image_barriers(ctx_, cmd, before_tonemap, 2);
+    // Tonemap reads the accumulated colour (or the raw colour, made visible
+    // above) and overwrites the rgba8 image, which the previous frame's copy
+    // or presentation read.
+    std::vector<vk::ImageBarrier> before_tonemap = {before_write(ldr_)};
+    if (acc) before_tonemap.push_back(before_read(hist_out));
+    vk::image_barriers(ctx_, cmd, before_tonemap.data(), uint32_t(before_tonemap.size()));
     vk::begin_stage(ctx_, cmd, slot.timer, kStageTonemap);
-    record_tonemap(cmd, tonemap_, slot_index, acc ? p : 2, w, h);
+    record_tonemap(cmd, tonemap_, slot_index, acc ? p : kTonemapRaw, w, h);
     vk::end_stage(ctx_, cmd, slot.timer, kStageTonemap);
     slot.recorded[kStageTonemap] = true;
   }
@@ -303,7 +316,7 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
   if (readback) {
     // The copies read what the stages wrote, in the copy layout; afterwards
     // the images return to GENERAL for the next frame's shaders.
-    std::vector<std::pair<const vk::Image*, const vk::Buffer*>> copies = {{&colour_, &readback_raw_}};
+    std::vector<std::pair<const vk::Image*, const vk::Buffer*>> copies;
     if (acc) {
       copies.push_back({&hist_out, &readback_colour_});
       copies.push_back({&mask_, &readback_mask_});
@@ -322,6 +335,10 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
       to_general.push_back({img->image, kCopy, kCopyRead, kCompute, kRead | kWrite, kCopySrc, kGeneral});
     }
     vk::image_barriers(ctx_, cmd, to_copy.data(), uint32_t(to_copy.size()));
+    // The raw colour buffer: raytrace's writes before the copy reads them.
+    vk::memory_barrier(ctx_, cmd, kCompute, kWrite, kCopy, kCopyRead);
+    VkBufferCopy whole{0, 0, raw_.size};
+    vkCmdCopyBuffer(cmd, raw_.buffer, readback_raw_.buffer, 1, &whole);
     for (const auto& [img, buf] : copies) copy_image_to_buffer(cmd, *img, *buf);
     vk::image_barriers(ctx_, cmd, to_general.data(), uint32_t(to_general.size()));
     // The host reads the buffers once the frame's fence has signalled.
@@ -432,6 +449,13 @@ FrameStats Renderer::finish() {
   // Oldest first, so last_stats_ ends on the newest frame.
   for (uint32_t i = 0; i < kFrameSlots; ++i) wait(slots_[(next_slot_ + i) % kFrameSlots]);
   return last_stats_;
+}
+
+std::array<uint64_t, gpu::kRayCounts> Renderer::ray_counts() const {
+  std::array<uint64_t, gpu::kRayCounts> out{};
+  const auto* c = static_cast<const uint32_t*>(raytrace_.ray_count.mapped);
+  for (uint32_t k = 0; k < gpu::kRayCounts; ++k) out[k] = c[k];
+  return out;
 }
 
 std::vector<FrameStats> Renderer::take_finished() {

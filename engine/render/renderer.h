@@ -19,6 +19,7 @@
 #include "render/settings.h"
 #include "render/tonemap_stage.h"
 #include "scene/scene.h"
+#include "shared.h"
 #include "vk/resources.h"
 #include "vk/timer.h"
 
@@ -101,6 +102,9 @@ class Renderer {
   FrameStats finish();
   // Stats of the frames finished since the last call, oldest first.
   std::vector<FrameStats> take_finished();
+  // With RenderSettings::count_rays: the rays cast since the renderer was made
+  // (shared.h kRayCount*), complete for the frames finish() waited for.
+  std::array<uint64_t, gpu::kRayCounts> ray_counts() const;
   FrameImages read_back() const;
 
   const RenderSettings& settings() const { return settings_; }
@@ -144,7 +148,7 @@ class Renderer {
   std::optional<CameraPose> previous_pose_;
   std::optional<uint32_t> previous_frame_;
 
-  vk::Image colour_;    // rgba32f, raytrace output: rgb colour, a first-hit distance (shared.h)
+  vk::Buffer raw_;      // raytrace output, vec4 a pixel: rgb colour, a first-hit distance (shared.h kRtBindingColour)
   HistoryImages history_;
   vk::Image mask_;      // r32ui, accumulate output
   vk::Image debug_colour_, debug_distance_, debug_position_;  // reprojected history (1x1 unless debug outputs)

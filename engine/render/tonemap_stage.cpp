@@ -7,23 +7,27 @@
 namespace ag {
 
 TonemapStage create_tonemap_stage(const vk::Context& ctx, VkDescriptorPool pool,
-                                  const std::vector<VkBuffer>& frame_uniforms,
-                                  const std::array<const vk::Image*, kTonemapInputs>& inputs, const vk::Image& output) {
+                                  const std::vector<VkBuffer>& frame_uniforms, const TonemapInputs& in,
+                                  const vk::Image& output) {
   TonemapStage st;
   const std::vector<VkDescriptorType> bindings = {
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kTmBindingFrame
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kTmBindingInput
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kTmBindingOutput
+      VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kTmBindingRaw
   };
-  st.pipeline = vk::create_compute_pipeline(ctx, "tonemap.comp.spv", bindings, {});
-  st.sets = vk::allocate_sets(ctx, pool, st.pipeline.set_layout, uint32_t(kTonemapInputs * frame_uniforms.size()));
+  st.from_image = vk::create_compute_pipeline(ctx, "tonemap.comp.spv", bindings, {{gpu::kSpecTmFromRaw, 0}});
+  st.from_raw = vk::create_compute_pipeline(ctx, "tonemap.comp.spv", bindings, {{gpu::kSpecTmFromRaw, 1}});
+  st.sets = vk::allocate_sets(ctx, pool, st.from_image.set_layout, uint32_t(kTonemapInputs * frame_uniforms.size()));
   for (size_t i = 0; i < st.sets.size(); ++i) {
+    // The raw input's set still binds an rgba32f image (never read there).
+    const vk::Image* image = in.history[i % kTonemapInputs == kTonemapRaw ? 0 : i % kTonemapInputs];
     vk::write_descriptors(ctx, st.sets[i],
                           {
                               {gpu::kTmBindingFrame, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, frame_uniforms[i / kTonemapInputs]},
-                              {gpu::kTmBindingInput, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE,
-                               inputs[i % kTonemapInputs]->view},
+                              {gpu::kTmBindingInput, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, image->view},
                               {gpu::kTmBindingOutput, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, output.view},
+                              {gpu::kTmBindingRaw, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, in.raw->buffer},
                           });
   }
   return st;
@@ -31,12 +35,14 @@ TonemapStage create_tonemap_stage(const vk::Context& ctx, VkDescriptorPool pool,
 
 void record_tonemap(VkCommandBuffer cmd, const TonemapStage& st, uint32_t slot, uint32_t input, uint32_t width,
                     uint32_t height) {
-  vk::dispatch_2d(cmd, st.pipeline, st.sets[slot * kTonemapInputs + input], width, height,
+  const vk::ComputePipeline& p = input == kTonemapRaw ? st.from_raw : st.from_image;
+  vk::dispatch_2d(cmd, p, st.sets[slot * kTonemapInputs + input], width, height,
                   gpu::kTileX * gpu::kTonemapPixelsPerInvocation, gpu::kTileY);
 }
 
 void destroy(const vk::Context& ctx, TonemapStage& st) {
-  vk::destroy(ctx, st.pipeline);
+  vk::destroy(ctx, st.from_image);
+  vk::destroy(ctx, st.from_raw);
   st.sets.clear();
 }
 

@@ -12,16 +12,21 @@
 namespace ag {
 
 struct TonemapStage {
-  vk::ComputePipeline pipeline;
-  std::vector<VkDescriptorSet> sets;  // sets[slot * kTonemapInputs + input]
+  vk::ComputePipeline from_image, from_raw;  // one layout; shared.h kSpecTmFromRaw
+  std::vector<VkDescriptorSet> sets;         // sets[slot * kTonemapInputs + input]
 };
 
-// The images a frame may tonemap: the accumulated colour of parity 0 and 1,
-// and the raw colour (no accumulation this frame).
+// What a frame may tonemap: the accumulated colour of parity 0 and 1 (input 0
+// and 1), and the raw colour (kTonemapRaw: no accumulation this frame).
 constexpr uint32_t kTonemapInputs = 3;
+constexpr uint32_t kTonemapRaw = 2;
+struct TonemapInputs {
+  std::array<const vk::Image*, 2> history;  // rgba32f; without accumulation any rgba32f image (never read)
+  const vk::Buffer* raw;
+};
 TonemapStage create_tonemap_stage(const vk::Context& ctx, VkDescriptorPool pool,
-                                  const std::vector<VkBuffer>& frame_uniforms,
-                                  const std::array<const vk::Image*, kTonemapInputs>& inputs, const vk::Image& output);
+                                  const std::vector<VkBuffer>& frame_uniforms, const TonemapInputs& in,
+                                  const vk::Image& output);
 void record_tonemap(VkCommandBuffer cmd, const TonemapStage& st, uint32_t slot, uint32_t input, uint32_t width,
                     uint32_t height);
 void destroy(const vk::Context& ctx, TonemapStage& st);

@@ -16,9 +16,7 @@ VkDeviceMemory allocate(const Context& ctx, const VkMemoryRequirements& req, VkM
   return memory;
 }
 
-}  // namespace
-
-Buffer create_host_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage) {
+Buffer create_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage, VkMemoryPropertyFlags props) {
   Buffer b;
   b.size = size;
   VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
@@ -28,10 +26,21 @@ Buffer create_host_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFl
   VK_CHECK(vkCreateBuffer(ctx.device, &info, nullptr, &b.buffer));
   VkMemoryRequirements req;
   vkGetBufferMemoryRequirements(ctx.device, b.buffer, &req);
-  b.memory = allocate(ctx, req, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
+  b.memory = allocate(ctx, req, props);
   VK_CHECK(vkBindBufferMemory(ctx.device, b.buffer, b.memory, 0));
+  return b;
+}
+
+}  // namespace
+
+Buffer create_host_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage) {
+  Buffer b = create_buffer(ctx, size, usage, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
   VK_CHECK(vkMapMemory(ctx.device, b.memory, 0, VK_WHOLE_SIZE, 0, &b.mapped));
   return b;
+}
+
+Buffer create_device_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage) {
+  return create_buffer(ctx, size, usage, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
 }
 
 void destroy(const Context& ctx, Buffer& b) {

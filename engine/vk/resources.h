@@ -22,6 +22,8 @@ struct Buffer {
 // has only such memory, and on a GPU these buffers are small or read once.
 Buffer create_host_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage);
 void destroy(const Context& ctx, Buffer& b);
+// Device-local, for data the shaders alone read and write (copied out when read back).
+Buffer create_device_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage);
 
 struct Image {
   VkImage image = VK_NULL_HANDLE;
