@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "io/image_io.h"
@@ -431,3 +432,30 @@ TEST_F(Cli, DumpCountsChainReprojectionAndItsFallbacks) {
 }
 
 }  // namespace
+
+// bench --count-rays counts what the raytrace stage casts: looking straight
+// up at the sky every path is the camera ray alone (exactly width x height x
+// spp a frame, no shadow ray); looking at the scene there are bounces, and
+// shadow rays only with light sampling on. --fma-ceiling gives a rate.
+TEST_F(Cli, BenchCountsRaysAndMeasuresTheFmaCeiling) {
+  auto count = [&](const std::string& scene_text, const std::string& extra) {
+    std::string scene = write("rays.json", scene_text);
+    Result r = run("bench " + scene + " --size 16x9 --spp 3 --frames 2 --warmup 0 --repeat 1 --count-rays " + extra +
+                   " --json " + path("rays.json.out"));
+    EXPECT_EQ(r.code, 0) << r.err;
+    std::ifstream in(path("rays.json.out"));
+    return nlohmann::json::parse(in);
+  };
+  auto up = count(with("\"look_at\": [0, 0.5, 0]", "\"look_at\": [0, 100, 4.001]"), "");
+  const auto& rays = up["configs"][0]["rays_per_frame"];
+  EXPECT_EQ(rays["path"].get<double>(), 16.0 * 9 * 3);
+  EXPECT_EQ(rays["shadow"].get<double>(), 0.0);
+  EXPECT_EQ(rays["chain"].get<double>(), 0.0);
+
+  auto on = count(kScene, "--fma-ceiling");
+  EXPECT_GT(on["configs"][0]["rays_per_frame"]["path"].get<double>(), 1.5 * 16 * 9 * 3) << "bounces";
+  EXPECT_GT(on["configs"][0]["rays_per_frame"]["shadow"].get<double>(), 0.0);
+  EXPECT_GT(on["fma_per_s"].get<double>(), 1e8);
+  auto off = count(kScene, "--light-sampling off");
+  EXPECT_EQ(off["configs"][0]["rays_per_frame"]["shadow"].get<double>(), 0.0);
+}
