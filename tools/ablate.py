@@ -1,0 +1,146 @@
+#!/usr/bin/env python3
+"""Where a stage's time goes: the bench with one piece of a shader taken out.
+
+Each ablation is one textual edit of one shader (a store made conditional on an
+impossible value, a load replaced by a constant, ...). For each, this copies the
+built executable next to its own SPIR-V, compiles the edited shader there with
+glslangValidator, and then runs `afterglow bench` for the unedited build and
+every ablation, interleaved round by round (this machine's timings drift), and
+prints each stage's median over rounds and the difference from the unedited
+build. The images of an ablated build are wrong by design: only its times mean
+anything.
+
+    python3 tools/ablate.py --list
+    python3 tools/ablate.py --rounds 5 --ablation raytrace-no-store \\
+        --ablation accumulate-no-history-store --ablation accumulate-no-count-store
+"""
+import argparse
+import json
+import os
+import shlex
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+# name: (shader, text, replacement, what it measures)
+ABLATIONS = {
+    "raytrace-no-store": (
+        "raytrace.comp", "  raw[pixel_index] = vec4(colour, distance);",
+        "  if (colour.r < -1e30) raw[pixel_index] = vec4(colour, distance);",
+        "the raw colour's buffer store"),
+    "accumulate-no-history-store": (
+        "accumulate.comp",
+        "imageStore(hist_out, pix, vec4(result, kChain != 0u ? tagged(target.w, chain) : target.w));",
+        "if (result.r < -1e30) imageStore(hist_out, pix, vec4(result, kChain != 0u ? tagged(target.w, chain) : target.w));",
+        "the history colour's rgba32f image store (and what only it needs)"),
+    "accumulate-no-count-store": (
+        "accumulate.comp", "imageStore(count_out, pix, vec4(count));",
+        "if (count < -1.0) imageStore(count_out, pix, vec4(count));",
+        "the count's r32f image store"),
+    "accumulate-no-count-load": (
+        "accumulate.comp", "h.count = imageLoad(count_in, best).r;", "h.count = 5.0 + float(best.x & 1);",
+        "the count's r32f image read at the strongest tap"),
+    "accumulate-one-tap": (
+        "accumulate.comp", "taps[k] = imageLoad(hist_in, tap_xy[k]);",
+        "taps[k] = k == 0 ? imageLoad(hist_in, tap_xy[0]) : taps[0] * (1.0 + 1e-7 * float(k));",
+        "three of the four bilinear history reads (rgba32f image)"),
+    "accumulate-no-raw-load": (
+        "accumulate.comp", "  vec4 raw = raw_colour[pix.y * u.width + pix.x];",
+        "  vec4 raw = vec4(0.5, 0.5, 0.5, 3.0 + float(pix.x) * 1e-3);",
+        "the raw colour's buffer read"),
+    "tonemap-no-store": (
+        "tonemap.comp", "  imageStore(out_ldr, pix, vec4(srgb_encode(c), 1.0));",
+        "  vec3 o = srgb_encode(c);\n  if (o.r < -1.0) imageStore(out_ldr, pix, vec4(o, 1.0));",
+        "the rgba8 image store"),
+    "tonemap-no-srgb": (
+        "tonemap.comp", "imageStore(out_ldr, pix, vec4(srgb_encode(c), 1.0));",
+        "imageStore(out_ldr, pix, vec4(clamp(c, 0.0, 1.0), 1.0));",
+        "the sRGB transfer function (pow)"),
+}
+
+
+def make_build(exe, name, edit, workdir):
+    """A copy of the executable and its SPIR-V, with one shader edited and recompiled."""
+    out = os.path.join(workdir, name)
+    os.makedirs(os.path.join(out, "shaders"))
+    shutil.copy2(exe, out)
+    src_spv = os.path.join(os.path.dirname(exe), "shaders")
+    for f in os.listdir(src_spv):
+        shutil.copy2(os.path.join(src_spv, f), os.path.join(out, "shaders", f))
+    if edit:
+        shader, text, repl, _ = edit
+        src = open(os.path.join(ROOT, "shaders", shader)).read()
+        if src.count(text) != 1:
+            raise SystemExit("ablate: %s: the text of ablation %s is not in shaders/%s once" % (name, name, shader))
+        edited = os.path.join(workdir, name + "-" + shader)
+        open(edited, "w").write(src.replace(text, repl))
+        subprocess.run(["glslangValidator", "-V", "--target-env", "vulkan1.2", "-I" + os.path.join(ROOT, "shaders"),
+                        "-o", os.path.join(out, "shaders", shader + ".spv"), edited], check=True,
+                       stdout=subprocess.DEVNULL)
+    return os.path.join(out, os.path.basename(exe))
+
+
+def bench(exe, scene, common):
+    with tempfile.NamedTemporaryFile(suffix=".json") as out:
+        subprocess.run([exe, "bench", scene] + common + ["--repeat", "1", "--json", out.name], check=True,
+                       stdout=subprocess.DEVNULL)
+        data = json.load(open(out.name))
+    c = data["configs"][0]
+    return {k: c[k + "_ms"]["median"] for k in ("raytrace", "accumulate", "tonemap")}, data
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--exe", default=os.path.join(ROOT, "build", "afterglow"))
+    ap.add_argument("--scene", default=os.path.join(ROOT, "scenes", "paper.json"))
+    ap.add_argument("--bench-args", default="--size 1280x720 --spp 1 --frames 8 --warmup 2 --camera-path orbit:1 "
+                    "--accumulate reproject --alpha 0.1")
+    ap.add_argument("--ablation", action="append", default=[], help="a name from --list; repeatable")
+    ap.add_argument("--rounds", type=int, default=4)
+    ap.add_argument("--list", action="store_true", help="list the ablations and exit")
+    a = ap.parse_args()
+    if a.list or not a.ablation:
+        for k, v in ABLATIONS.items():
+            print("%-30s %s: %s" % (k, v[0], v[3]))
+        return
+    for name in a.ablation:
+        if name not in ABLATIONS:
+            raise SystemExit("ablate: --ablation: no ablation named %s (see --list)" % name)
+    common = shlex.split(a.bench_args)
+    with tempfile.TemporaryDirectory() as work:
+        builds = {"(none)": make_build(a.exe, "base", None, work)}
+        for name in a.ablation:
+            builds[name] = make_build(a.exe, name, ABLATIONS[name], work)
+        times = {k: [] for k in builds}
+        meta = {}
+        for r in range(a.rounds):
+            for k, exe in builds.items():
+                t, meta = bench(exe, a.scene, common)
+                times[k].append(t)
+            print("round %d/%d done" % (r + 1, a.rounds), file=sys.stderr)
+    print("Device: %s (%s); %s, `%s`; %d rounds, interleaved; ms, median over rounds of each run's median frame.\n"
+          % (meta["device"], meta["driver"], os.path.basename(a.scene), a.bench_args, a.rounds))
+    print("| taken out | raytrace | accumulate | tonemap |")
+    print("|---|---:|---:|---:|")
+    med = {k: {s: statistics.median(t[s] for t in v) for s in ("raytrace", "accumulate", "tonemap")}
+           for k, v in times.items()}
+    base = med["(none)"]
+    for k, m in med.items():
+        cells = []
+        for s in ("raytrace", "accumulate", "tonemap"):
+            if m[s] < 0:
+                cells.append("-")
+            elif k == "(none)":
+                cells.append("%.1f" % m[s])
+            else:
+                cells.append("%.1f (%+.1f)" % (m[s], m[s] - base[s]))
+        what = "nothing" if k == "(none)" else "%s: %s" % (k, ABLATIONS[k][3])
+        print("| %s | %s |" % (what, " | ".join(cells)))
+
+
+if __name__ == "__main__":
+    main()
