@@ -91,6 +91,10 @@ TEST_F(View, HundredFramesUnderValidationLogNothing) {
   Result r = view(kScene + " --size 128x72 --validation --max-frames 100 --camera-path orbit:1");
   ASSERT_EQ(r.code, 0) << r.out << r.err;
   EXPECT_NE(r.out.find("viewed 100 frames"), std::string::npos) << r.out;
+  // The steady rate leaves out the first 10 frames and names the main thread's phases.
+  EXPECT_TRUE(std::regex_search(r.out, std::regex("steady: [0-9.]+ fps over frames 11-100 .*record \\+ submit "
+                                                   "[0-9.]+ ms, present [0-9.]+ ms")))
+      << r.out;
   EXPECT_EQ(r.err, "");
 }
 
@@ -115,6 +119,7 @@ TEST_F(View, LogsFpsAt640x360) {
   ASSERT_EQ(r.code, 0) << r.err;
   std::smatch m;
   if (std::regex_search(r.out, m, std::regex("viewed .*"))) std::cout << "[ fps ] " << m.str() << std::endl;
+  if (std::regex_search(r.out, m, std::regex("steady: .*"))) std::cout << "[ fps ] " << m.str() << std::endl;
 }
 
 }  // namespace
