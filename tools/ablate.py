@@ -2,7 +2,8 @@
 """Where a stage's time goes: the bench with one piece of a shader taken out.
 
 Each ablation is one textual edit of one shader (a store made conditional on an
-impossible value, a load replaced by a constant, ...). For each, this copies the
+impossible value, a load replaced by a constant, ...; a few are alternatives
+rather than removals, such as another mapping of lanes to pixels). For each, this copies the
 built executable next to its own SPIR-V, compiles the edited shader there with
 glslangValidator, and then runs `afterglow bench` for the unedited build and
 every ablation, interleaved round by round (this machine's timings drift), and
@@ -32,6 +33,18 @@ ABLATIONS = {
         "raytrace.comp", "  raw[pixel_index] = vec4(colour, distance);",
         "  if (colour.r < -1e30) raw[pixel_index] = vec4(colour, distance);",
         "the raw colour's buffer store"),
+    "raytrace-lanes-4x2": (
+        "raytrace.comp", "  uvec2 pix = uvec2(gl_GlobalInvocationID.x, tile_row * kTileY + gl_LocalInvocationID.y);",
+        """  uint li = gl_LocalInvocationIndex, c = li / 8u, l = li % 8u;
+  uvec2 local = uvec2((c % 2u) * 4u + l % 4u, (c / 2u) * 2u + l / 4u);
+  uvec2 pix = uvec2(gl_WorkGroupID.x * kTileX + local.x, tile_row * kTileY + local.y);""",
+        "not taken out: lavapipe's 8 lanes as 4x2 pixel blocks instead of rows of 8 (same pixels, same bytes)"),
+    "raytrace-lanes-2x4": (
+        "raytrace.comp", "  uvec2 pix = uvec2(gl_GlobalInvocationID.x, tile_row * kTileY + gl_LocalInvocationID.y);",
+        """  uint li = gl_LocalInvocationIndex, c = li / 8u, l = li % 8u;
+  uvec2 local = uvec2((c % 4u) * 2u + l % 2u, (c / 4u) * 4u + l / 2u);
+  uvec2 pix = uvec2(gl_WorkGroupID.x * kTileX + local.x, tile_row * kTileY + local.y);""",
+        "not taken out: lavapipe's 8 lanes as 2x4 pixel blocks instead of rows of 8 (same pixels, same bytes)"),
     "accumulate-no-history-store": (
         "accumulate.comp",
         "imageStore(hist_out, pix, vec4(result, kChain != 0u ? tagged(target.w, chain) : target.w));",

@@ -2,7 +2,8 @@
 """Variants of a render measured against each other in one run, interleaved.
 
 Each --variant is a set of extra `afterglow bench` arguments, optionally led by
-environment assignments: "LP_NUM_THREADS=2 --tile-order linear". Every round runs
+environment assignments: "LP_NUM_THREADS=2 --tile-order linear", and by
+exe=PATH to run another build (an earlier commit's, to measure a change). Every round runs
 every scene with every variant once, in turn, so that the machine's drift falls on
 all of them alike (this machine's timings swing 20-50 % between runs). Prints a
 Markdown table of each stage's median over rounds of the runs' median frames, the
@@ -35,6 +36,7 @@ def split_variant(text):
 
 def bench(exe, scene, common, variant):
     env_extra, args = split_variant(variant)
+    exe = env_extra.pop("exe", exe)
     with tempfile.NamedTemporaryFile(suffix=".json") as out:
         env = dict(os.environ, **env_extra)
         cmd = [exe, "bench", scene] + common + args + ["--repeat", "1", "--json", out.name]
