@@ -78,6 +78,7 @@ add_library(afterglow_engine STATIC
   engine/render/raytrace_stage.cpp
   engine/render/accumulate_stage.cpp
   engine/render/tonemap_stage.cpp
+  engine/render/extra_stage.cpp
   engine/render/renderer.cpp
   engine/io/atomic_file.cpp
   engine/io/image_io.cpp

@@ -21,6 +21,7 @@ layout(constant_id = kSpecAccumDebug) const uint kDebug = 0;
 layout(constant_id = kSpecAccumMask) const uint kWriteMask = 1;
 layout(constant_id = kSpecAccumChain) const uint kChain = 0;
 layout(constant_id = kSpecAccumColour) const uint kColour = 0;
+layout(constant_id = kSpecAccumExtra) const uint kExtra = 0;
 bool colour_test(uint bit) { return (kColour & bit) != 0u; }
 bool fast_history() { return (kColour & (kReprojClip | kReprojClamp)) != 0u; }
 
@@ -41,6 +42,10 @@ layout(binding = kAcBindingHistChainOut, r32ui) uniform writeonly uimage2D hist_
 layout(binding = kAcBindingDebugPos, rgba32f) uniform writeonly image2D debug_pos;
 layout(binding = kAcBindingFastIn, rgba32f) uniform readonly image2D fast_in;
 layout(binding = kAcBindingFastOut, rgba32f) uniform writeonly image2D fast_out;
+layout(std430, binding = kAcBindingExtraList) buffer ExtraBlock {
+  ExtraListHeader extra_header;
+  uvec2 extra_entries[];  // x pixel index, y samples wanted
+};
 
 #include "random.glsl"
 #include "intersect.glsl"
@@ -308,7 +313,23 @@ vec4 neighbourhood(ivec2 pix) {
   return vec4(mean, sqrt(max(0.0, sum2 / 9.0 - my * my)));
 }
 
-void accumulate_pixel(ivec2 pix) {
+// Lists the pixel for the extra-sample stage (extra.comp) when its history,
+// after this frame, is worth fewer than 1 + extra.x / S frames: it wants what
+// it lacks, in samples, at most extra.x. have: frames in its history after
+// this frame's blend (1 for a pixel that lost its history).
+void request_extra(ivec2 pix, float have) {
+  float s = float(u.extra.z);
+  float lack = (1.0 + float(u.extra.x) / s - have) * s;
+  uint want = uint(clamp(ceil(lack), 0.0, float(u.extra.x)));
+  if (want == 0u) return;
+  uint i = atomicAdd(extra_header.count, 1u);
+  extra_entries[i] = uvec2(uint(pix.y) * u.width + uint(pix.x), want);
+  atomicAdd(extra_header.demand, want);
+  atomicMax(extra_header.groups_x, i / kExtraGroupSize + 1u);
+}
+
+// primary: false where the pixel is done again past the right edge (see main).
+void accumulate_pixel(ivec2 pix, bool primary) {
   vec4 raw = raw_colour[pix.y * u.width + pix.x];
   vec3 c = raw.rgb;
   // With chains the history keeps the length of the path to what the pixel
@@ -336,6 +357,8 @@ void accumulate_pixel(ivec2 pix) {
   float n = h.valid ? h.count : 0.0;
   // Fixed alpha (the paper's blend), or auto: the exact running mean 1/(n+1)
   // while the camera is still, never below alpha_floor while it moves.
+  if (kExtra != 0u && kMode == kAccumReproject && primary && u.extra.x > 0u && is_finite3(c))
+    request_extra(pix, h.valid ? n + 1.0 : 1.0);
   float a = u.alpha > 0.0 ? u.alpha : 1.0 / (n + 1.0);
   if (u.alpha <= 0.0 && u.camera_still == 0u) a = max(a, u.alpha_floor);
 
@@ -397,5 +420,5 @@ void main() {
   // Past the right edge the last column is done again (same values): cheaper
   // on llvmpipe than a branch, which it would run for every pixel anyway.
   [[unroll]] for (uint k = 0u; k < kAccumPixelsPerInvocation; ++k)
-    accumulate_pixel(ivec2(min(x0 + k, u.width - 1u), y));
+    accumulate_pixel(ivec2(min(x0 + k, u.width - 1u), y), x0 + k < u.width);
 }

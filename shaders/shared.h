@@ -12,6 +12,7 @@
 namespace ag::gpu {
 using vec4 = glm::vec4;
 using mat4 = glm::mat4;
+using uvec4 = glm::uvec4;
 using uint = uint32_t;
 #define AG_CONST inline constexpr uint
 #else
@@ -136,6 +137,8 @@ AG_CONST kMaskNanReplaced = 16u; // this frame's sample was not finite and was r
 AG_CONST kMaskChain = 32u;       // the pixel shows a specular chain and was reprojected through it
 AG_CONST kMaskChainMismatch = 64u;  // rejected: the history at the old position shows another chain
 AG_CONST kMaskSolveFailed = 128u;   // rejected: the old position through the chain was not found
+// Bits 16-23: the extra samples the pixel got this frame (extra.comp), at most 255.
+AG_CONST kMaskExtraShift = 16u;
 
 // Reprojection variants (RenderSettings::reproject_flags; the pipelines are
 // specialised with them: kSpecAccumChain, kSpecAccumColour): the paper's method is 0.
@@ -144,6 +147,32 @@ AG_CONST kReprojClip = 2u;   // clip the history to the short history's mean +- 
 AG_CONST kReprojClamp = 4u;  // clamp a new sample's luminance to k times the short history's
 AG_CONST kReprojNeighbourhood = 8u;  // for comparison: clip to this frame's 3x3 neighbourhood mean +- gamma sigma
 AG_CONST kReprojColourTests = 14u;   // the bits that need the short history or the neighbourhood
+
+// The extra-sample stage (extra.comp): pixels whose history was rejected, or
+// is short, get more samples in the frame they lost it. Accumulate appends
+// such pixels to a list in one buffer (the header, then entries[]), with the
+// samples each wants; the stage is dispatched indirectly from the header, one
+// invocation an entry, and blends its samples into the history accumulate
+// wrote. The budget is shared in proportion: every pixel gets
+// want * min(1, budget / demand), dithered, so the result does not depend on
+// the order of the list (which the atomics make arbitrary).
+struct ExtraListHeader {
+  uint groups_x, groups_y, groups_z;  // vkCmdDispatchIndirect's arguments (groups of kExtraGroupSize)
+  uint count;                         // entries appended
+  uint demand;                        // the samples they want, in all
+  uint pad0, pad1, pad2;
+};
+AG_CONST kExtraGroupSize = 64u;
+AG_CONST kExtraSampleBase = 0x80000000u;  // extra sample j of a pixel is sample kExtraSampleBase + j (its own random numbers)
+// Descriptor set 0 of the extra-sample stage; kRtBindingFrame, kRtBindingScene
+// and kRtBindingRayCount as in the raytrace stage.
+AG_CONST kExBindingList = 2;      // storage buffer: ExtraListHeader, then uvec2 entries (pixel index, samples wanted)
+AG_CONST kExBindingHistory = 3;   // rgba32f, this frame's history colour (accumulate's output), read and written
+AG_CONST kExBindingCount = 4;     // r32f, this frame's history count, read and written
+AG_CONST kExBindingMask = 6;      // r32ui, the mask: the extra samples in bits kMaskExtraShift.., read and written
+// Accumulate's binding of the list, and its switch.
+AG_CONST kAcBindingExtraList = 17;   // storage buffer, the extra-sample list (kSpecAccumExtra), appended to
+AG_CONST kSpecAccumExtra = 5;        // 1: append pixels that lost or lack history to the extra-sample list
 
 // Descriptor set 0 of the tonemap stage.
 AG_CONST kTmBindingFrame = 0;     // uniform FrameUniforms
@@ -273,14 +302,19 @@ struct FrameUniforms {
   // clamp), z the short history's blend weight, w the age (frames) from which
   // the short history's statistics are trusted.
   vec4 colour_test;
+  // Extra samples for pixels that lost their history (extra.comp): x the most
+  // a pixel gets this frame (0: none), y this frame's budget of extra samples
+  // in all, z the frame's samples per pixel.
+  uvec4 extra;
 };
 
 #ifdef __cplusplus
 static_assert(sizeof(RaytracePass) == 16);
+static_assert(sizeof(ExtraListHeader) == 32);
 static_assert(sizeof(Sphere) == 32);
 static_assert(sizeof(Plane) == 32);
 static_assert(sizeof(Material) == 96);
-static_assert(sizeof(FrameUniforms) == 128 + 16 * 15);
+static_assert(sizeof(FrameUniforms) == 128 + 16 * 16);
 static_assert(sizeof(Light) == 48);
 static_assert(sizeof(SceneUniforms) <= 16384);
 }  // namespace ag::gpu

@@ -459,3 +459,83 @@ TEST_F(Cli, BenchCountsRaysAndMeasuresTheFmaCeiling) {
   auto off = count(kScene, "--light-sampling off");
   EXPECT_EQ(off["configs"][0]["rays_per_frame"]["shadow"].get<double>(), 0.0);
 }
+
+// Extra samples (extra.comp) land only where the history was rejected or is
+// short: with an unlimited budget every rejected pixel gets all of them, and a
+// pixel with history gets what it lacks of 1 + 8 frames' worth.
+TEST_F(Cli, ExtraSamplesGoOnlyToRejectedOrShortHistoryPixels) {
+  Result r = run("dump " AFTERGLOW_SOURCE_DIR "/scenes/paper.json --size 96x54 --frames 3,12 --camera-path truck:0.08 "
+                 "--extra-spp 8 --extra-budget 1000 --validation --out " + path("dump"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* frame : {"frame_0003.exr", "frame_0012.exr"}) {
+    std::string f = path(std::string("dump/") + frame);
+    uint32_t w = 0, h = 0;
+    auto extra = ag::io::read_exr_channel(f, "extra_samples.Y", w, h);
+    auto accepted = ag::io::read_exr_channel(f, "mask.Y", w, h);
+    auto count = ag::io::read_exr_channel(f, "count.Y", w, h);
+    size_t rejected = 0, rejected_with_all = 0, with_history = 0;
+    for (size_t i = 0; i < extra.size(); ++i) {
+      if (accepted[i] < 0.5f) {
+        ++rejected;
+        rejected_with_all += extra[i] == 8.0f;
+        EXPECT_NEAR(count[i], 9.0f, 1e-4f) << "a rejected pixel: its sample and 8 more, " << frame << " " << i;
+      } else if (extra[i] > 0.0f) {
+        ++with_history;
+        // The history it had (count before this frame's blend and extras) was under 8 frames.
+        EXPECT_LT(count[i] - extra[i] - 1.0f, 8.0f) << frame << " pixel " << i;
+        EXPECT_NEAR(count[i], 9.0f, 1e-4f) << "topped up to 1 + 8 frames' worth";
+      }
+    }
+    EXPECT_GT(rejected, 20u) << frame << ": the truck reveals pixels";
+    EXPECT_EQ(rejected_with_all, rejected) << frame;
+    std::printf("%s: %zu rejected, %zu topped-up pixels with history\n", frame, rejected, with_history);
+  }
+  EXPECT_EQ(r.err, "");
+}
+
+// A still camera takes no extra samples (nor does the first frame, a reset);
+// a moving camera whose history holds everywhere dispatches the extra stage
+// with zero pixels, which synchronization validation accepts.
+TEST_F(Cli, ExtraSamplesNoneWhileStillAndAnEmptyDispatchIsValid) {
+  std::string scene = write("scene.json", kScene);
+  Result still = run("dump " + scene + " --size 48x27 --frames 0,5 --extra-spp 8 --validation --out " + path("still"));
+  ASSERT_EQ(still.code, 0) << still.err;
+  EXPECT_NE(still.out.find("frame_0000.exr: 1296 of 1296 pixels rejected"), std::string::npos) << still.out;
+  size_t none = 0;
+  for (size_t at = still.out.find("0 extra samples on 0 pixels"); at != std::string::npos;
+       at = still.out.find("0 extra samples on 0 pixels", at + 1))
+    ++none;
+  EXPECT_EQ(none, 2u) << "frames 0 and 5: " << still.out;
+  // Looking up at the sky only: every pixel reprojects by direction and keeps its history.
+  std::string sky = write("sky.json", with("\"look_at\": [0, 0.5, 0]", "\"look_at\": [0, 100, 4.001]"));
+  Result moving = run("dump " + sky + " --size 48x27 --frames 12 --camera-path pan:0.5 --extra-spp 8 --validation --out " +
+                      path("sky"));
+  ASSERT_EQ(moving.code, 0) << moving.err;
+  EXPECT_NE(moving.out.find("0 extra samples on 0 pixels"), std::string::npos) << moving.out;
+  EXPECT_EQ(moving.err, "");
+}
+
+// The same sequence twice gives the same bytes: the list's order (atomics)
+// decides nothing.
+TEST_F(Cli, ExtraSamplesAreDeterministic) {
+  for (const char* name : {"a", "b"}) {
+    Result r = run("render " AFTERGLOW_SOURCE_DIR "/scenes/paper.json --size 96x54 --frames 8 --camera-path orbit:2 "
+                   "--extra-spp 8 --extra-budget 0.1 --out " + path(std::string(name) + "_%04d.exr"));
+    ASSERT_EQ(r.code, 0) << r.err;
+  }
+  for (int i : {3, 7}) {
+    char a[32], b[32];
+    std::snprintf(a, sizeof(a), "a_%04d.exr", i);
+    std::snprintf(b, sizeof(b), "b_%04d.exr", i);
+    std::ifstream fa(path(a), std::ios::binary), fb(path(b), std::ios::binary);
+    std::string sa((std::istreambuf_iterator<char>(fa)), {}), sb((std::istreambuf_iterator<char>(fb)), {});
+    EXPECT_FALSE(sa.empty());
+    EXPECT_TRUE(sa == sb) << a;
+  }
+}
+
+TEST_F(Cli, BadExtraSampleFlags) {
+  std::string scene = write("scene.json", kScene);
+  expect_bad_input("render " + scene + " --frames 2 --extra-spp 256 --out " + path("o.exr"), {"--extra-spp"});
+  expect_bad_input("render " + scene + " --frames 2 --extra-budget -1 --out " + path("o.exr"), {"--extra-budget"});
+}

@@ -103,8 +103,10 @@ int run_bench(BenchCommand& c) {
     out["fma_per_s"] = fma_rate;
     std::printf("FMA ceiling: %.1f G fused multiply-adds/s (shaders/fma_ceiling.comp, best of 3)\n", fma_rate * 1e-9);
   }
-  std::printf("%5s %-10s %6s | %-26s | %-26s | %-26s | %-26s | %9s\n", "spp", "accumulate", "alpha",
-              "raytrace ms (med min max)", "accumulate ms", "tonemap ms", "frame wall ms", "Msamples/s");
+  const bool extra = job.settings.extra_spp > 0;
+  std::printf("%5s %-10s %6s | %-26s | %-26s | %-26s | %-26s | %9s%s\n", "spp", "accumulate", "alpha",
+              "raytrace ms (med min max)", "accumulate ms", "tonemap ms", "frame wall ms", "Msamples/s",
+              extra ? " | extra ms (med min max)" : "");
 
   for (uint32_t spp : spps)
     for (uint32_t mode : modes)
@@ -136,7 +138,7 @@ int run_bench(BenchCommand& c) {
               if (st.stage_ms[k] >= 0) stage[k].push_back(st.stage_ms[k]);
         }
         Summary rt = summarise(stage[kStageRaytrace]), ac = summarise(stage[kStageAccumulate]),
-                tm = summarise(stage[kStageTonemap]), wl = summarise(wall);
+                tm = summarise(stage[kStageTonemap]), ex = summarise(stage[kStageExtra]), wl = summarise(wall);
         double msps = rt.median > 0 ? double(s.width) * s.height * spp / (rt.median * 1e3) : 0.0;
         auto cell = [](const Summary& x) {
           char b[64];
@@ -146,9 +148,9 @@ int run_bench(BenchCommand& c) {
             std::snprintf(b, sizeof(b), "%8.3f %8.3f %8.3f", x.median, x.min, x.max);
           return std::string(b);
         };
-        std::printf("%5u %-10s %6s | %-26s | %-26s | %-26s | %-26s | %9.2f\n", spp, accumulate_name(mode),
+        std::printf("%5u %-10s %6s | %-26s | %-26s | %-26s | %-26s | %9.2f%s%s\n", spp, accumulate_name(mode),
                     mode == gpu::kAccumNone ? "-" : alpha_text.c_str(), cell(rt).c_str(), cell(ac).c_str(),
-                    cell(tm).c_str(), cell(wl).c_str(), msps);
+                    cell(tm).c_str(), cell(wl).c_str(), msps, extra ? " | " : "", extra ? cell(ex).c_str() : "");
         std::fflush(stdout);
         nlohmann::json config = {{"spp", spp},
                                   {"accumulate", accumulate_name(mode)},
@@ -156,6 +158,7 @@ int run_bench(BenchCommand& c) {
                                   {"raytrace_ms", to_json(rt)},
                                   {"accumulate_ms", to_json(ac)},
                                   {"tonemap_ms", to_json(tm)},
+                                  {"extra_ms", to_json(ex)},
                                   {"frame_wall_ms", to_json(wl)},
                                   {"raytrace_msamples_per_s", msps}};
         if (c.count_rays) {

@@ -63,17 +63,22 @@ int run_dump(DumpCommand& c) {
     std::snprintf(name, sizeof(name), "frame_%04u.exr", f);
     std::string path = (std::filesystem::path(c.out_dir) / name).string();
     write_frame_dump(path, img);
-    size_t replaced = 0, rejected = 0, chain = 0, mismatch = 0, unsolved = 0;
+    size_t replaced = 0, rejected = 0, chain = 0, mismatch = 0, unsolved = 0, extra_pixels = 0, extra_samples = 0;
     for (uint32_t m : img.mask) {
       replaced += (m & gpu::kMaskNanReplaced) != 0;
       rejected += (m & gpu::kMaskAccepted) == 0;
       chain += (m & gpu::kMaskChain) != 0;
       mismatch += (m & gpu::kMaskChainMismatch) != 0;
       unsolved += (m & gpu::kMaskSolveFailed) != 0;
+      const uint32_t k = (m >> gpu::kMaskExtraShift) & 255u;
+      extra_pixels += k > 0;
+      extra_samples += k;
     }
     std::printf("%s: %zu of %zu pixels rejected history, %zu non-finite samples replaced; %zu reprojected through "
-                "a specular chain, of which %zu found another chain and %zu were not solved\n",
-                path.c_str(), rejected, img.mask.size(), replaced, chain, mismatch, unsolved);
+                "a specular chain, of which %zu found another chain and %zu were not solved; %zu extra samples "
+                "on %zu pixels\n",
+                path.c_str(), rejected, img.mask.size(), replaced, chain, mismatch, unsolved, extra_samples,
+                extra_pixels);
   }
   renderer.finish();
   return validation_status(ctx);

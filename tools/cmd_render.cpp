@@ -55,7 +55,8 @@ void write_frame_log(const std::string& path, const vk::Context& ctx, const Job&
     frames.push_back({{"frame", st.frame},
                       {"raytrace_ms", st.stage_ms[kStageRaytrace]},
                       {"accumulate_ms", st.stage_ms[kStageAccumulate]},
-                      {"tonemap_ms", st.stage_ms[kStageTonemap]}});
+                      {"tonemap_ms", st.stage_ms[kStageTonemap]},
+                      {"extra_ms", st.stage_ms[kStageExtra]}});
   nlohmann::json root = {{"device", ctx.properties.deviceName}, {"driver", ctx.driver_info},
                          {"size", {job.settings.width, job.settings.height}},
                          {"spp", job.settings.spp},

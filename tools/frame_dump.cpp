@@ -15,7 +15,7 @@ void write_frame_dump(const std::string& path, const FrameImages& img) {
     nan_replaced[i] = (img.mask[i] & gpu::kMaskNanReplaced) ? 1.0f : 0.0f;
   }
   // 0 accepted, 1 off screen, 2 distance, 3 reset, 4 another chain, 5 chain solve failed
-  std::vector<float> reason(n, 0.0f), chain(n, 0.0f);
+  std::vector<float> reason(n, 0.0f), chain(n, 0.0f), extra(n, 0.0f);
   for (size_t i = 0; i < img.mask.size(); ++i) {
     uint32_t m = img.mask[i];
     reason[i] = (m & gpu::kMaskOffscreen)       ? 1.0f
@@ -25,6 +25,7 @@ void write_frame_dump(const std::string& path, const FrameImages& img) {
                 : (m & gpu::kMaskSolveFailed)   ? 5.0f
                                                 : 0.0f;
     chain[i] = (m & gpu::kMaskChain) ? 1.0f : 0.0f;
+    extra[i] = float((m >> gpu::kMaskExtraShift) & 255u);
   }
   // Where the history was fetched, as an offset from the pixel (NaN where nothing was reprojected).
   std::vector<float> moved(2 * n, std::nanf("")), solver(2 * n, 0.0f);
@@ -47,6 +48,7 @@ void write_frame_dump(const std::string& path, const FrameImages& img) {
       {"mask", {"Y"}, mask.data(), 1},
       {"reject_reason", {"Y"}, reason.data(), 1},
       {"chain", {"Y"}, chain.data(), 1},
+      {"extra_samples", {"Y"}, extra.data(), 1},
       {"reprojected_offset", {"X", "Y"}, moved.data(), 2},
       {"chain_solver", {"iterations", "residual"}, solver.data(), 2},
       {"nan_replaced", {"Y"}, nan_replaced.data(), 1},

@@ -33,6 +33,11 @@ void add_render_flags(CLI::App* cmd, RenderFlags& f) {
                   "by what they show, through their specular chain (default; docs/reprojection.md)");
   cmd->add_option("--clip-gamma", f.clip_gamma, "+clip: the box's half-width in sigmas of the short history (default 1.5)");
   cmd->add_option("--clamp-k", f.clamp_k, "+clamp: a new sample's luma at most k times the short history's (default 8)");
+  cmd->add_option("--extra-spp", f.extra_spp,
+                  "while the camera moves, pixels that lost their history (or have little) get up to this many extra "
+                  "samples in the same frame (default 0: none; docs/reprojection.md)");
+  cmd->add_option("--extra-budget", f.extra_budget,
+                  "the extra samples of a frame in all, as a fraction of its own samples (default 0.2)");
   cmd->add_option("--samples-per-pass", f.samples_per_pass,
                   "raytrace samples per dispatch (default 0: automatic, at most 32768 loop iterations per pixel)");
   cmd->add_option("--tile-order", f.tile_order,
@@ -156,6 +161,11 @@ Job make_job(const RenderFlags& f) {
   if (!(f.clamp_k >= 1.0f) || !std::isfinite(f.clamp_k)) throw InputError("--clamp-k: must be a number >= 1");
   s.clip_gamma = f.clip_gamma;
   s.clamp_k = f.clamp_k;
+  if (f.extra_spp > 255) throw InputError("--extra-spp: at most 255");
+  if (!(f.extra_budget >= 0.0f) || !std::isfinite(f.extra_budget))
+    throw InputError("--extra-budget: must be a number >= 0");
+  s.extra_spp = f.extra_spp;
+  s.extra_budget = f.extra_budget;
   if (f.tile_order != "spread" && f.tile_order != "linear")
     throw InputError("--tile-order: expected spread or linear, got \"" + f.tile_order + "\"");
   s.spread_rows = f.tile_order == "spread";

@@ -30,6 +30,8 @@ struct RenderFlags {
   uint32_t samples_per_pass = 0;
   std::string reproject = "chain";
   float clip_gamma = 1.5f, clamp_k = 8.0f;
+  uint32_t extra_spp = 0;
+  float extra_budget = 0.2f;
   std::string tile_order = "spread";
   DeviceFlags device;
 };

@@ -79,8 +79,8 @@ def path_pose(base, spec, frame):
     return p
 
 
-def first_hit_classes(scene, pose, w, h):
-    """Per pixel centre: 0 sky, 1 diffuse, 2 specular or refractive, 3 light."""
+def camera_rays(pose, w, h):
+    """Unit directions through the pixel centres of pose, (h, w, 3)."""
     f = normalize(pose["look_at"] - pose["position"])
     r = normalize(np.cross(f, pose["up"]))
     u = np.cross(r, f)
@@ -89,10 +89,14 @@ def first_hit_classes(scene, pose, w, h):
     px = (np.arange(w) + 0.5) / w
     py = (np.arange(h) + 0.5) / h
     d = (f - hw * r + hh * u)[None, None, :] + px[None, :, None] * (2 * hw * r) + py[:, None, None] * (-2 * hh * u)
-    d = normalize(d)
-    o = pose["position"]
-    best = np.full((h, w), np.inf)
-    cls = np.zeros((h, w), dtype=np.int32)
+    return normalize(d)
+
+
+def first_hits(scene, o, d):
+    """Nearest hit from the point o along unit directions d (..., 3): distance
+    (inf for the sky) and class: 0 sky, 1 diffuse, 2 specular or refractive, 3 light."""
+    best = np.full(d.shape[:-1], np.inf)
+    cls = np.zeros(d.shape[:-1], dtype=np.int32)
     mats = scene["materials"]
 
     def klass(name):
@@ -126,7 +130,12 @@ def first_hit_classes(scene, pose, w, h):
         closer = t < best
         best = np.where(closer, t, best)
         cls = np.where(closer, 3, cls)
-    return cls
+    return best, cls
+
+
+def first_hit_classes(scene, pose, w, h):
+    """Per pixel centre: 0 sky, 1 diffuse, 2 specular or refractive, 3 light."""
+    return first_hits(scene, pose["position"], camera_rays(pose, w, h))[1]
 
 
 # ----------------------------------------------------------------------------
@@ -237,7 +246,8 @@ class Engine:
         wall = time.time() - t0
         with open(log) as f:
             stats = json.load(f)
-        ms = [max(0, s["raytrace_ms"]) + max(0, s["accumulate_ms"]) for s in stats["frames"]]
+        ms = [max(0, s["raytrace_ms"]) + max(0, s["accumulate_ms"]) + max(0, s.get("extra_ms", -1))
+              for s in stats["frames"]]
         images = [read_exr(os.path.join(out, "f_%04d.exr" % i)) for i in range(frames)]
         device = stats["device"] + (" (%s)" % stats["driver"] if "driver" in stats else "")
         return images, ms, device, wall

@@ -51,10 +51,14 @@ bool check_outputs(const std::vector<std::string>& outputs) {
 }
 
 void write_outputs(const std::vector<std::string>& outputs, uint32_t frame, const FrameImages& img, bool layers) {
-  std::vector<float> accepted;
+  std::vector<float> accepted, extra;
   if (layers && !img.mask.empty()) {
     accepted.resize(img.mask.size());
-    for (size_t i = 0; i < img.mask.size(); ++i) accepted[i] = (img.mask[i] & gpu::kMaskAccepted) ? 1.0f : 0.0f;
+    extra.resize(img.mask.size());
+    for (size_t i = 0; i < img.mask.size(); ++i) {
+      accepted[i] = (img.mask[i] & gpu::kMaskAccepted) ? 1.0f : 0.0f;
+      extra[i] = float((img.mask[i] >> gpu::kMaskExtraShift) & 255u);
+    }
   }
   for (const auto& out : outputs) {
     std::string name = frame_name(out, frame);
@@ -63,6 +67,7 @@ void write_outputs(const std::vector<std::string>& outputs, uint32_t frame, cons
       if (!accepted.empty()) {
         l.push_back({"", {"mask"}, accepted.data(), 1});
         l.push_back({"", {"count"}, img.count.data(), 1});
+        l.push_back({"", {"extra"}, extra.data(), 1});
       }
       io::write_exr_layers(name, img.width, img.height, l);
     } else if (io::extension(name) == ".exr")

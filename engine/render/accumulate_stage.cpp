@@ -21,6 +21,7 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
       image, image,                       // history chain in, out
       image,                              // debug position
       image, image,                       // short history in, out
+      VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kAcBindingExtraList
   };
   for (uint32_t v = 0; v < 3; ++v) {
     if (v == kAccumWithDebug && !debug) break;
@@ -32,7 +33,8 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
                                           {gpu::kSpecAccumDebug, dbg},
                                           {gpu::kSpecAccumMask, mask},
                                           {gpu::kSpecAccumChain, chain},
-                                          {gpu::kSpecAccumColour, in.colour_tests}});
+                                          {gpu::kSpecAccumColour, in.colour_tests},
+                                          {gpu::kSpecAccumExtra, in.extra && m == gpu::kAccumReproject ? 1u : 0u}});
     };
     st.plain[v] = create(gpu::kAccumPlain);
     if (mode == gpu::kAccumReproject) st.reproject[v] = create(gpu::kAccumReproject);
@@ -62,6 +64,7 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
                                 {gpu::kAcBindingDebugPos, image, VK_NULL_HANDLE, in.debug_position->view},
                                 {gpu::kAcBindingFastIn, image, VK_NULL_HANDLE, h.fast[parity].view},
                                 {gpu::kAcBindingFastOut, image, VK_NULL_HANDLE, h.fast[1 - parity].view},
+                                {gpu::kAcBindingExtraList, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, in.extra_list->buffer},
                             });
     }
   return st;

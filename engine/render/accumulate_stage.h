@@ -33,6 +33,10 @@ struct AccumulateInputs {
   VkBuffer scene = VK_NULL_HANDLE;  // SceneUniforms, the raytrace stage's
   const vk::Image* target;
   const vk::Image* chain_image;
+  // The extra-sample list (shared.h ExtraListHeader); extra: the reproject
+  // pipeline appends to it (RenderSettings::extra_spp > 0).
+  const vk::Buffer* extra_list;
+  bool extra = false;
 };
 
 // What a frame's accumulate writes besides the history: the mask and the

@@ -101,7 +101,8 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
     }
   st.passes = s.spp / st.samples_per_pass;
   st.row_stride = s.spread_rows ? tile_row_stride((s.height + gpu::kTileY - 1) / gpu::kTileY) : 1;
-  const std::vector<vk::SpecConstant> spec = {
+  std::vector<vk::SpecConstant>& spec = st.spec;
+  spec = {
       {gpu::kSpecSphereCount, uint32_t(scene.spheres.size())},
       {gpu::kSpecPlaneCount, uint32_t(scene.planes.size())},
       {gpu::kSpecMaxDepth, s.max_depth},

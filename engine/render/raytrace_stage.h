@@ -23,6 +23,7 @@ struct RaytraceStage {
   // Workgroup row r traces tile row (r * row_stride) % rows (1: image order; see tile_row_stride).
   uint32_t row_stride = 1;
   std::vector<VkDescriptorSet> sets;      // one per frame slot
+  std::vector<vk::SpecConstant> spec;     // the scene's sizes and features (the extra-sample stage takes them too)
 };
 
 // Whether the frame also traces sample 0's specular chain (shared.h kChain*):

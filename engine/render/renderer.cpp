@@ -19,6 +19,9 @@ constexpr VkImageLayout kGeneral = VK_IMAGE_LAYOUT_GENERAL;
 constexpr VkImageLayout kCopySrc = VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL;
 constexpr auto kCompute = VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT;
 constexpr auto kCopy = VK_PIPELINE_STAGE_2_COPY_BIT;
+constexpr auto kTransfer = VK_PIPELINE_STAGE_2_ALL_TRANSFER_BIT;  // vkCmdUpdateBuffer
+constexpr auto kIndirect = VK_PIPELINE_STAGE_2_DRAW_INDIRECT_BIT;  // vkCmdDispatchIndirect's arguments
+constexpr auto kIndirectRead = VK_ACCESS_2_INDIRECT_COMMAND_READ_BIT;
 constexpr auto kRead = VK_ACCESS_2_SHADER_STORAGE_READ_BIT;
 constexpr auto kWrite = VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT;
 constexpr auto kCopyRead = VK_ACCESS_2_TRANSFER_READ_BIT;
@@ -74,14 +77,16 @@ Renderer::Renderer(vk::Context& ctx, const Scene& scene, const RenderSettings& s
   pool_info.queueFamilyIndex = ctx.queue_family;
   VK_CHECK(vkCreateCommandPool(ctx.device, &pool_info, nullptr, &command_pool_));
 
-  // Sized for every stage's sets in every slot and parity.
+  // Sized for every stage's sets in every slot and parity, with room: a slot
+  // has 8 sets (raytrace 1, accumulate 2, extra 2, tonemap 3) holding 13
+  // uniform buffers, 45 storage images and 13 storage buffers.
   VkDescriptorPoolSize sizes[] = {
       {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 16 * kFrameSlots},
-      {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 48 * kFrameSlots},
-      {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 16 * kFrameSlots},  // the raw colour (every stage), the ray count
+      {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 64 * kFrameSlots},
+      {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 16 * kFrameSlots},
   };
   VkDescriptorPoolCreateInfo dp{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
-  dp.maxSets = 8 * kFrameSlots;
+  dp.maxSets = 12 * kFrameSlots;
   dp.poolSizeCount = 3;
   dp.pPoolSizes = sizes;
   VK_CHECK(vkCreateDescriptorPool(ctx.device, &dp, nullptr, &descriptor_pool_));
@@ -153,6 +158,13 @@ void Renderer::create_size_dependent() {
   }
   if (settings_.tonemap) readback_ldr_ = vk::create_host_buffer(ctx_, n * 4, dst);
 
+  // The extra-sample list: its header, then an entry for every pixel at most.
+  // A 1-entry stand-in keeps the descriptors valid without extra samples.
+  const bool extra = acc && settings_.accumulate == gpu::kAccumReproject && settings_.extra_spp > 0;
+  extra_list_ = vk::create_device_buffer(
+      ctx_, sizeof(gpu::ExtraListHeader) + (extra ? n : 1) * 2 * sizeof(uint32_t),
+      VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+
   std::vector<VkBuffer> uniform_buffers;
   for (auto& slot : slots_) uniform_buffers.push_back(slot.uniforms.buffer);
   raytrace_ = create_raytrace_stage(ctx_, scene_, settings_, descriptor_pool_, uniform_buffers, raw_, target_,
@@ -161,7 +173,9 @@ void Renderer::create_size_dependent() {
     accumulate_ = create_accumulate_stage(ctx_, settings_.accumulate, dbg, descriptor_pool_, uniform_buffers,
                                           {&raw_, &history_, &mask_, &debug_colour_, &debug_distance_,
                                            &debug_position_, chain, colour_tests, raytrace_.scene.buffer, &target_,
-                                           &chain_});
+                                           &chain_, &extra_list_, extra});
+  if (extra)
+    extra_ = create_extra_stage(ctx_, descriptor_pool_, uniform_buffers, raytrace_, extra_list_, history_, mask_);
   if (settings_.tonemap) {
     // Parity p writes history[1 - p]; without accumulation the raw colour.
     TonemapInputs inputs = {{acc ? &history_.colour[1] : &target_, acc ? &history_.colour[0] : &target_}, &raw_};
@@ -195,10 +209,11 @@ void Renderer::create_size_dependent() {
 }
 
 void Renderer::destroy_size_dependent() {
+  destroy(ctx_, extra_);
   destroy(ctx_, tonemap_);
   destroy(ctx_, accumulate_);
   destroy(ctx_, raytrace_);
-  for (vk::Buffer* b : {&raw_, &readback_raw_, &readback_colour_, &readback_ldr_, &readback_mask_, &readback_count_,
+  for (vk::Buffer* b : {&extra_list_, &raw_, &readback_raw_, &readback_colour_, &readback_ldr_, &readback_mask_, &readback_count_,
                         &readback_debug_colour_, &readback_debug_distance_, &readback_debug_position_})
     vk::destroy(ctx_, *b);
   for (vk::Image* img : {&ldr_, &debug_position_, &debug_distance_, &debug_colour_, &mask_, &history_.fast[1],
@@ -245,7 +260,7 @@ void Renderer::set_spp(uint32_t spp) {
   resize(settings_.width, settings_.height);
 }
 
-void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool dump, bool still,
+void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool dump, bool still, bool extra,
                             const PresentHook* present) {
   VkCommandBuffer cmd = slot.cmd;
   const uint32_t w = settings_.width, h = settings_.height;
@@ -293,11 +308,33 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
         before_write(debug_distance_),   before_write(debug_position_),
     };
     vk::image_barriers(ctx_, cmd, before_accumulate, 14);
+    if (extra) {
+      // The extra-sample list starts empty: the previous frame's extra stage
+      // has read it (as its dispatch's arguments and in the shader) before it
+      // is reset, and accumulate appends to it after.
+      vk::memory_barrier(ctx_, cmd, kCompute | kIndirect, kRead | kIndirectRead, kTransfer,
+                         VK_ACCESS_2_TRANSFER_WRITE_BIT);
+      const gpu::ExtraListHeader empty{0, 1, 1, 0, 0, 0, 0, 0};
+      vkCmdUpdateBuffer(cmd, extra_list_.buffer, 0, sizeof(empty), &empty);
+      vk::memory_barrier(ctx_, cmd, kTransfer, VK_ACCESS_2_TRANSFER_WRITE_BIT, kCompute, kRead | kWrite);
+    }
     vk::begin_stage(ctx_, cmd, slot.timer, kStageAccumulate);
     const AccumulateOutputs outputs = dump ? kAccumWithDebug : readback ? kAccumWithMask : kAccumHistoryOnly;
     record_accumulate(cmd, accumulate_, slot_index, p, still, outputs, w, h);
     vk::end_stage(ctx_, cmd, slot.timer, kStageAccumulate);
     slot.recorded[kStageAccumulate] = true;
+
+    if (extra) {
+      // The extra stage reads the list accumulate wrote (the header as its
+      // dispatch's arguments) and reads and writes the history colour, count
+      // and mask accumulate wrote: one memory barrier covers them all (no
+      // layout changes).
+      vk::memory_barrier(ctx_, cmd, kCompute, kWrite, kCompute | kIndirect, kRead | kWrite | kIndirectRead);
+      vk::begin_stage(ctx_, cmd, slot.timer, kStageExtra);
+      record_extra(cmd, extra_, slot_index, p, extra_list_, readback);
+      vk::end_stage(ctx_, cmd, slot.timer, kStageExtra);
+      slot.recorded[kStageExtra] = true;
+    }
   }
 
   if (settings_.tonemap) {
@@ -404,11 +441,17 @@ void Renderer::submit_frame(const CameraPose& pose, uint32_t frame_index, bool r
   u.prev_cam_horizontal = glm::vec4(prev_basis.horizontal, 0.0f);
   u.prev_cam_vertical = glm::vec4(prev_basis.vertical, 0.0f);
   u.colour_test = glm::vec4(settings_.clip_gamma, settings_.clamp_k, settings_.fast_alpha, settings_.fast_trusted);
+  const double frame_samples = double(settings_.width) * settings_.height * settings_.spp;
+  u.extra = glm::uvec4(settings_.extra_spp, uint32_t(std::min(4e9, settings_.extra_budget * frame_samples)),
+                       settings_.spp, 0u);
   const uint32_t prev_frame = previous_frame_.value_or(frame_index);
   u.jitter = glm::vec4(frame_jitter(settings_.seed, frame_index), frame_jitter(settings_.seed, prev_frame));
   std::memcpy(slot.uniforms.mapped, &u, sizeof(u));
   slot.frame = frame_index;
-  record_frame(slot, slot_index, readback, dump, still && u.history_valid, present);
+  // Extra samples go to pixels that lose their history under a moving camera;
+  // a reset (first frame, cut, resize) or a still camera takes none.
+  const bool extra = extra_.pipeline.pipeline && mode_ == gpu::kAccumReproject && u.history_valid && !still;
+  record_frame(slot, slot_index, readback, dump, still && u.history_valid, extra, present);
 
   VkCommandBufferSubmitInfo cb{VK_STRUCTURE_TYPE_COMMAND_BUFFER_SUBMIT_INFO};
   cb.commandBuffer = slot.cmd;

@@ -15,6 +15,7 @@
 
 #include "camera/camera.h"
 #include "render/accumulate_stage.h"
+#include "render/extra_stage.h"
 #include "render/raytrace_stage.h"
 #include "render/settings.h"
 #include "render/tonemap_stage.h"
@@ -32,7 +33,7 @@ class Context;
 // GPU milliseconds per stage of one finished frame; negative = not recorded.
 struct FrameStats {
   uint32_t frame = 0;
-  std::array<double, kStageCount> stage_ms{-1.0, -1.0, -1.0};
+  std::array<double, kStageCount> stage_ms{-1.0, -1.0, -1.0, -1.0};
 };
 
 // Host copies of a frame's images (row-major, top row first).
@@ -124,7 +125,7 @@ class Renderer {
 
   void create_size_dependent();
   void destroy_size_dependent();
-  void record_frame(Slot& slot, uint32_t slot_index, bool readback, bool dump, bool still,
+  void record_frame(Slot& slot, uint32_t slot_index, bool readback, bool dump, bool still, bool extra,
                     const PresentHook* present);
   FrameStats wait(Slot& slot);
   bool accumulating() const { return mode_ != 0; }
@@ -148,6 +149,7 @@ class Renderer {
   std::optional<CameraPose> previous_pose_;
   std::optional<uint32_t> previous_frame_;
 
+  vk::Buffer extra_list_;  // shared.h ExtraListHeader and its entries (a stand-in without extra samples)
   vk::Buffer raw_;      // raytrace output, vec4 a pixel: rgb colour, a first-hit distance (shared.h kRtBindingColour)
   HistoryImages history_;
   vk::Image mask_;      // r32ui, accumulate output
@@ -160,6 +162,7 @@ class Renderer {
 
   RaytraceStage raytrace_;
   AccumulateStage accumulate_;
+  ExtraStage extra_;  // only with extra samples (RenderSettings::extra_spp)
   TonemapStage tonemap_;
 };
 

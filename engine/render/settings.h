@@ -32,11 +32,17 @@ struct RenderSettings {
   float fast_trusted = 4.0f;     // frames of history before the short history's statistics are used
   uint32_t samples_per_pass = 0; // raytrace samples per dispatch; 0 = automatic (shared.h kLoopBudgetPerPass)
   bool spread_rows = true;       // raytrace workgroups visit the tile rows in a strided order (see raytrace_stage.cpp)
+  // Extra samples (extra.comp) for pixels that lose their history, or have
+  // little, while the camera moves: at most extra_spp a pixel a frame, and in
+  // all at most extra_budget times the frame's own samples. 0: none.
+  uint32_t extra_spp = 0;
+  float extra_budget = 0.2f;
 };
 
-enum Stage : uint32_t { kStageRaytrace = 0, kStageAccumulate = 1, kStageTonemap = 2, kStageCount = 3 };
+// In the order of their indices, not of the frame (extra runs between accumulate and tonemap).
+enum Stage : uint32_t { kStageRaytrace = 0, kStageAccumulate = 1, kStageTonemap = 2, kStageExtra = 3, kStageCount = 4 };
 inline const char* stage_name(uint32_t s) {
-  static const char* names[] = {"raytrace", "accumulate", "tonemap"};
+  static const char* names[] = {"raytrace", "accumulate", "tonemap", "extra"};
   return s < kStageCount ? names[s] : "?";
 }
 

@@ -1,0 +1,238 @@
+// trace.glsl: the path tracer both tracing stages share: the raytrace stage
+// (raytrace.comp, every pixel) and the extra-sample stage (extra.comp, the
+// pixels that lost their history). The scene's sizes and features as
+// specialisation constants, the frame and scene blocks, the ray counters,
+// intersection, light sampling and trace_path. Needs shared.h, random.glsl,
+// intersect.glsl and scatter.glsl; includes chain.glsl.
+
+// Scene sizes as constants: llvmpipe unrolls the loops and drops empty ones.
+layout(constant_id = kSpecSphereCount) const uint kSphereCount = 1;
+layout(constant_id = kSpecPlaneCount) const uint kPlaneCount = 1;
+layout(constant_id = kSpecMaxDepth) const uint kMaxDepth = 8;
+layout(constant_id = kSpecSpp) const uint kSpp = 1;
+layout(constant_id = kSpecFeatures) const uint kFeatures = kFeatureAll;
+layout(constant_id = kSpecLightCount) const uint kLightCount = 0;
+
+bool has(uint feature) { return (kFeatures & feature) != 0u; }
+
+layout(std140, binding = kRtBindingFrame) uniform FrameBlock { FrameUniforms u; };
+layout(std140, binding = kRtBindingScene) uniform SceneBlock { SceneUniforms scene; };
+layout(std430, binding = kRtBindingRayCount) buffer RayCountBlock { uint ray_count[kRayCounts]; };  // with kFeatureCountRays
+uint rays[kRayCounts] = uint[kRayCounts](0u, 0u, 0u);  // this invocation's, with kFeatureCountRays
+void count_ray(uint kind) {
+  if (has(kFeatureCountRays)) rays[kind] += 1u;
+}
+
+#include "chain.glsl"
+
+struct Hit {
+  float t;
+  vec3 p;        // on the surface (re-projected onto it, see closest_hit)
+  vec3 n;        // geometric normal, outward
+  float scale;   // magnitude of the coordinates that produced p, for the spawn offset
+  uint material;
+  uint object;   // sphere i: i + 1, plane j: kChainPlane + j (shared.h kChain*)
+};
+
+// Nearest hit along the ray; false for the sky. The winning object's data is
+// carried out of the loop in registers: reading it afterwards by the (per-lane
+// different) index would make llvmpipe gather it lane by lane.
+bool closest_hit(vec3 o, vec3 d, out Hit h) {
+  h.t = kInfinity;
+  vec4 best_cr = vec4(0.0);
+  uint best_material = 0u;
+  uint best_object = 0u;
+  bool plane = false;
+  for (uint i = 0u; i < kSphereCount; ++i) {
+    vec4 cr = scene.spheres[i].center_radius;
+    uint material = scene.spheres[i].material;
+    float t = intersect_sphere(o, d, cr.xyz, cr.w, 0.0, h.t);
+    if (t < h.t) {
+      h.t = t;
+      best_cr = cr;
+      best_material = material;
+      best_object = i + 1u;
+    }
+  }
+  for (uint i = 0u; i < kPlaneCount; ++i) {
+    vec4 nd = scene.planes[i].normal_offset;
+    uint material = scene.planes[i].material;
+    float t = intersect_plane(o, d, nd.xyz, nd.w, 0.0, h.t);
+    if (t < h.t) {
+      h.t = t;
+      best_cr = nd;
+      best_material = material;
+      best_object = kChainPlane + i;
+      plane = true;
+    }
+  }
+  if (h.t == kInfinity) return false;
+  h.material = best_material;
+  h.object = best_object;
+  vec3 p = o + h.t * d;
+  // Re-project the hit point onto the surface: its error is then that of the
+  // surface's own coordinates, not of the ray's length.
+  vec3 n_sphere = normalize(p - best_cr.xyz);
+  vec3 p_plane = p - best_cr.xyz * (dot(best_cr.xyz, p) - best_cr.w);
+  float max_p = max(max(abs(p.x), abs(p.y)), abs(p.z));
+  h.n = plane ? best_cr.xyz : n_sphere;
+  h.p = plane ? p_plane : best_cr.xyz + n_sphere * best_cr.w;
+  h.scale = plane ? max(abs(best_cr.w), max_p)
+                  : max(max(abs(best_cr.x), abs(best_cr.y)), abs(best_cr.z)) + best_cr.w;
+  return true;
+}
+
+// Start the next segment a few ulps off the surface, on the side it leaves to,
+// so it cannot hit the surface it starts on. Relative to the coordinate scale,
+// so it works at every scene scale.
+vec3 spawn_origin(Hit h, vec3 n_facing, vec3 dir) {
+  float eps = 2e-6 * max(h.scale, 1e-30);
+  return h.p + (dot(dir, n_facing) > 0.0 ? eps : -eps) * n_facing;
+}
+
+// Beer's law, alpha^d per channel. Written so alpha = 0 and d = 0 are defined
+// (pow(0, 0) and log2(0) are undefined in GLSL).
+vec3 transmittance(vec3 alpha, float d) {
+  vec3 tr = exp2(d * log2(max(alpha, vec3(1e-30))));
+  return (d > 0.0) ? mix(tr, vec3(0.0), lessThanEqual(alpha, vec3(0.0))) : vec3(1.0);
+}
+
+vec3 diffuse_albedo(Material m, vec3 p) {
+  if (!has(kFeatureChecker) || (m.flags & kMatChecker) == 0u) return m.diffuse_albedo.rgb;
+  ivec3 cell = ivec3(floor(p / m.checker_albedo.a));
+  return ((cell.x + cell.y + cell.z) & 1) == 0 ? m.diffuse_albedo.rgb : m.checker_albedo.rgb;
+}
+
+vec3 sky_radiance(vec3 d) {
+  if (has(kFeatureSkyGradient) && u.sky_kind == kSkyGradient) return mix(u.sky_a.rgb, u.sky_b.rgb, max(d.y, 0.0));
+  return u.sky_a.rgb;
+}
+
+// Next-event estimation: a direction towards one light, uniform in the cone
+// the sphere subtends from p (pdf 1 / solid angle), the light chosen by power.
+struct LightSample {
+  vec3 dir;
+  float pdf;      // solid-angle density, the light choice included
+  uint light;
+  bool valid;
+};
+
+// 1 - cos(theta_max) for a sphere of radius^2 r2 at distance^2 d2, without the
+// cancellation of 1 - sqrt(1 - x) for small lights: x / (1 + sqrt(1 - x)).
+float one_minus_cos_max(float r2, float d2) {
+  float x = r2 / d2;
+  return x / (1.0 + sqrt(max(0.0, 1.0 - x)));
+}
+
+LightSample sample_light(vec3 p, inout uint rng) {
+  LightSample ls;
+  float u = rng_next(rng);
+  float acc = 0.0;
+  ls.light = kLightCount - 1u;
+  for (uint i = 0u; i < kLightCount; ++i) {
+    float prob = scene.lights[i].radiance_prob.a;
+    if (u >= acc && u < acc + prob) ls.light = i;
+    acc += prob;
+  }
+  vec4 cr = scene.lights[ls.light].center_radius;
+  vec3 to = cr.xyz - p;
+  float d2 = dot(to, to), r2 = cr.w * cr.w;
+  float omc = one_minus_cos_max(r2, d2);
+  float cos_t = 1.0 - rng_next(rng) * omc;
+  float sin_t = sqrt(max(0.0, 1.0 - cos_t * cos_t));
+  float phi = 2.0 * kPi * rng_next(rng);
+  vec3 w = to * inversesqrt(d2);
+  vec3 a = abs(w.x) > 0.9 ? vec3(0.0, 1.0, 0.0) : vec3(1.0, 0.0, 0.0);
+  vec3 t = normalize(cross(a, w)), b = cross(w, t);
+  ls.dir = normalize(sin_t * cos(phi) * t + sin_t * sin(phi) * b + cos_t * w);
+  ls.pdf = scene.lights[ls.light].radiance_prob.a / (2.0 * kPi * omc);
+  ls.valid = d2 > r2;  // not inside the light
+  return ls;
+}
+
+// The density sample_light would have given direction towards light i from p.
+float light_pdf(vec3 p, uint i) {
+  vec4 cr = scene.lights[i].center_radius;
+  vec3 to = cr.xyz - p;
+  return scene.lights[i].radiance_prob.a / (2.0 * kPi * one_minus_cos_max(cr.w * cr.w, dot(to, to)));
+}
+
+// Power heuristic (beta = 2) weight of the strategy with density a.
+float power_heuristic(float a, float b) { return (a * a) / max(a * a + b * b, 1e-30); }
+
+// first, first_valid: the camera ray's hit (for the distance image and the chain).
+vec3 trace_path(vec3 o, vec3 d, inout uint rng, out Hit first, out bool first_valid) {
+  const bool nee = has(kFeatureLightSampling) && kLightCount > 0u;
+  vec3 radiance = vec3(0.0);
+  vec3 throughput = vec3(1.0);
+  first_valid = false;
+  // The previous vertex, for the MIS weight of an emitter the BSDF sample hits.
+  bool prev_diffuse = false;
+  float prev_pdf = 0.0;
+  vec3 prev_p = vec3(0.0);
+  for (uint depth = 0u; depth < kMaxDepth; ++depth) {
+    Hit h;
+    count_ray(kRayCountPath);
+    if (!closest_hit(o, d, h)) {
+      radiance += throughput * sky_radiance(d);
+      break;
+    }
+    if (depth == 0u) {
+      first = h;
+      first_valid = true;
+    }
+    Material m = scene.materials[h.material];
+    bool entering = dot(d, h.n) < 0.0;
+    vec3 n = entering ? h.n : -h.n;
+    // A segment that ends on a back face travelled inside that object.
+    if (has(kFeatureAbsorption) && !entering) throughput *= transmittance(m.absorption.rgb, h.t);
+    if (has(kFeatureEmitter) && (m.flags & kMatEmissive) != 0u) {
+      // After a diffuse vertex light sampling could have found this light too:
+      // weight by MIS. After the camera or a specular vertex: in full.
+      float w = 1.0;
+      if (nee && prev_diffuse) {
+        uint li = 0u;
+        for (uint i = 0u; i < kLightCount; ++i)
+          if (scene.lights[i].material == h.material) li = i;
+        w = power_heuristic(prev_pdf, light_pdf(prev_p, li));
+      }
+      radiance += throughput * m.emission.rgb * w;
+      break;
+    }
+    float lobe = rng_next(rng);
+    vec3 next;
+    prev_diffuse = false;
+    if (has(kFeatureDiffuse) && lobe < m.diffuse_albedo.a) {
+      vec3 albedo = diffuse_albedo(m, h.p);
+      // Light sampling, if a shadow segment still fits in max_depth.
+      if (nee && depth + 1u < kMaxDepth) {
+        LightSample ls = sample_light(h.p, rng);
+        float cos_l = dot(n, ls.dir);
+        if (ls.valid && cos_l > 0.0) {
+          Hit sh;
+          count_ray(kRayCountShadow);
+          // Anything in between, glass included, blocks it (no caustics by light sampling).
+          if (closest_hit(spawn_origin(h, n, ls.dir), ls.dir, sh) && sh.material == scene.lights[ls.light].material) {
+            float w = power_heuristic(ls.pdf, cos_l / kPi);
+            radiance += throughput * (albedo / kPi) * scene.lights[ls.light].radiance_prob.rgb * cos_l * w / ls.pdf;
+          }
+        }
+      }
+      scatter_diffuse(n, albedo, rng, next, throughput);
+      prev_diffuse = true;
+      prev_pdf = max(dot(n, next), 0.0) / kPi;
+      prev_p = h.p;
+    } else if (has(kFeatureMetal) && lobe < m.diffuse_albedo.a + m.metal_albedo.a) {
+      float fuzz = has(kFeatureFuzz) ? m.fuzz : 0.0;
+      if (!scatter_metal(d, n, m.metal_albedo.rgb, fuzz, rng, next, throughput)) break;
+    } else if (has(kFeatureDielectric)) {
+      scatter_dielectric(d, n, entering, m.ior, rng, next, throughput);
+    } else {
+      break;  // unreachable: every material has a lobe the mask contains
+    }
+    o = spawn_origin(h, n, next);
+    d = next;
+  }
+  return radiance;
+}
+

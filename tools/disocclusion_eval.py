@@ -1,0 +1,148 @@
+#!/usr/bin/env python3
+"""Newly revealed pixels under camera motion: their error in the frame they
+appear and how fast they recover, with and without extra samples.
+
+For each camera path, renders the scene's sequence (1 spp a frame) without
+accumulation, with reprojection, and with reprojection plus each --extra-spp
+value, and compares it with converged references of the same poses (cached like
+the report's). A pixel is revealed in frame i when the point its centre's
+camera ray hits first was hidden from the camera of frame i-1 (a CPU ray cast
+from that camera to the point finds something nearer) or lay outside its view.
+The error is the per-pixel relMSE clipped at 1 (so that one firefly does not
+decide). Prints, per path and variant: the mean error at the pixels revealed in
+frames FROM..FROM+4, in the frame they appear (and its ratio to no
+accumulation); the age (1: the frame they appear) at which those pixels are within 2x of the
+converged error (that of the pixels with at least 10 frames of history, same
+frames, same variant); and the raytrace work (rays counted, extra stage
+included) against no accumulation.
+
+    python3 tools/disocclusion_eval.py --paths truck:0.05 --extra-spp 4,8
+"""
+import argparse
+import json
+import os
+import sys
+import tempfile
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import report  # noqa: E402
+
+TRACK = 5  # frames a revealed pixel is followed, the frame it appears included
+
+
+def revealed_mask(scene, pose, prev, w, h):
+    """Pixels whose first hit was hidden from, or outside the view of, the previous camera."""
+    d = report.camera_rays(pose, w, h)
+    t, cls = report.first_hits(scene, pose["position"], d)
+    hit = np.isfinite(t)
+    p = pose["position"] + np.where(hit[..., None], t[..., None], 0.0) * d
+    to = p - prev["position"]
+    dist = np.linalg.norm(to, axis=-1)
+    d_old = to / np.maximum(dist, 1e-30)[..., None]
+    t_old, _ = report.first_hits(scene, prev["position"], d_old)
+    hidden = t_old < dist * (1 - 1e-4)
+    # Outside the previous view: project onto the old camera's image plane.
+    f = report.normalize(prev["look_at"] - prev["position"])
+    r = report.normalize(np.cross(f, prev["up"]))
+    u = np.cross(r, f)
+    hh = np.tan(np.radians(prev["vfov"]) / 2)
+    hw = hh * w / h
+    z = d_old @ f
+    x = (d_old @ r) / np.maximum(z, 1e-30)
+    y = (d_old @ u) / np.maximum(z, 1e-30)
+    outside = (z <= 0) | (np.abs(x) > hw) | (np.abs(y) > hh)
+    return hit & (hidden | outside)
+
+
+def clipped_error(rgb, ref):
+    return np.minimum(1.0, ((rgb - ref) ** 2 / (ref * ref + 0.01)).mean(-1))
+
+
+def run_sequence(engine, scene_path, path, frames, size, args):
+    out = os.path.join(engine.work, "seq")
+    os.makedirs(out, exist_ok=True)
+    for f in os.listdir(out):
+        os.remove(os.path.join(out, f))
+    engine.run(["render", scene_path, "--camera-path", path, "--frames", str(frames), "--size", size, "--spp", "1",
+                "--seed", "1", "--layers", "--out", os.path.join(out, "f_%04d.exr")] + args)
+    return [report.read_exr(os.path.join(out, "f_%04d.exr" % i)) for i in range(frames)]
+
+
+def rays_per_frame(exe, scene_path, path, frames, size, args):
+    """Rays a frame the raytrace and extra stages cast, over the sequence."""
+    with tempfile.NamedTemporaryFile(suffix=".json") as out:
+        bench = [a for a in args if a != "--layers"]
+        mode = "none"
+        if "--accumulate" in bench:
+            k = bench.index("--accumulate")
+            mode = bench[k + 1]
+            del bench[k:k + 2]
+        report.subprocess.run([exe, "bench", scene_path, "--camera-path", path, "--frames", str(frames), "--size", size,
+                               "--seed", "1", "--warmup", "0", "--repeat", "1", "--accumulate", mode, "--count-rays",
+                               "--json", out.name] + bench, check=True, stdout=report.subprocess.DEVNULL)
+        rays = json.load(open(out.name))["configs"][0]["rays_per_frame"]
+    return rays["path"] + rays["shadow"]
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--bin", default=os.path.join(report.ROOT, "build", "afterglow"))
+    ap.add_argument("--scene", default="paper")
+    ap.add_argument("--paths", default="orbit:1,pan:1,truck:0.05,dolly:0.05")
+    ap.add_argument("--size", default="160x90")
+    ap.add_argument("--from-frame", type=int, default=11)
+    ap.add_argument("--extra-spp", default="8", help="comma-separated --extra-spp values to compare")
+    ap.add_argument("--extra-budget", default="0.2")
+    ap.add_argument("--alpha", default="0.1")
+    ap.add_argument("--ref-spp", type=int, default=4096)
+    ap.add_argument("--cache", default=os.path.join(report.ROOT, "out", "reference-cache"))
+    a = ap.parse_args()
+
+    w, h = map(int, a.size.split("x"))
+    frames = a.from_frame + 5 + TRACK - 1  # revealed in FROM..FROM+4, followed TRACK frames
+    scene_path = os.path.join(report.ROOT, "scenes", a.scene + ".json")
+    scene = json.load(open(scene_path))
+    base = {"position": scene["camera"]["position"], "look_at": scene["camera"]["look_at"],
+            "up": scene["camera"].get("up", [0, 1, 0]), "vfov": scene["camera"]["vfov"]}
+    depth = scene.get("render", {}).get("max_depth", 8)
+    engine = report.Engine(a.bin, a.cache, tempfile.mkdtemp(prefix="afterglow-disocclusion-"))
+    variants = [("none", ["--accumulate", "none"]), ("reproject", ["--accumulate", "reproject", "--alpha", a.alpha])]
+    for n in a.extra_spp.split(","):
+        variants.append(("reproject, --extra-spp %s" % n, ["--accumulate", "reproject", "--alpha", a.alpha,
+                                                          "--extra-spp", n, "--extra-budget", a.extra_budget]))
+    print("scene %s, %s, 1 spp, alpha %s, pixels revealed in frames %d-%d followed for %d frames, references %d spp, "
+          "extra budget %s of the frame's samples\n" % (a.scene, a.size, a.alpha, a.from_frame, a.from_frame + 4, TRACK,
+                                                       a.ref_spp, a.extra_budget))
+    print("| path | variant | revealed px / frame | error when revealed | / none | frames to 2x converged "
+          "| converged error | rays / none |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|")
+    for path in a.paths.split(","):
+        poses = [report.path_pose(base, path, i) for i in range(frames)]
+        first = range(a.from_frame, a.from_frame + 5)
+        refs = {i: engine.reference(scene_path, poses[i], a.size, a.ref_spp, depth, 1000003, "on")
+                for i in range(a.from_frame, frames)}
+        masks = {i: revealed_mask(scene, poses[i], poses[i - 1], w, h) for i in first}
+        none_err = none_rays = None
+        for name, args in variants:
+            images = run_sequence(engine, scene_path, path, frames, a.size, args)
+            err = {i: clipped_error(images[i][0], refs[i]) for i in range(a.from_frame, frames)}
+            at_reveal = float(np.mean([err[i][masks[i]].mean() for i in first]))
+            curve = [float(np.mean([err[i + j][masks[i]].mean() for i in first])) for j in range(TRACK)]
+            if images[0][2] is not None and name != "none":
+                converged = float(np.mean([err[i][images[i][2] >= 10].mean() for i in first]))
+                within = next((j for j, e in enumerate(curve) if e <= 2 * converged), None)
+                within_text = ("%d" % (within + 1)) if within is not None else "> %d" % TRACK
+            else:
+                converged, within_text = float("nan"), "-"
+            rays = rays_per_frame(a.bin, scene_path, path, frames, a.size, args)
+            none_err = none_err if none_err is not None else at_reveal
+            none_rays = none_rays if none_rays is not None else rays
+            print("| %s | %s | %.0f | %.4f | %.2fx | %s | %.4f | %.2fx |" % (
+                path, name, np.mean([masks[i].sum() for i in first]), at_reveal, at_reveal / none_err, within_text,
+                converged, rays / none_rays), flush=True)
+
+
+if __name__ == "__main__":
+    main()
