@@ -65,6 +65,7 @@ struct History {
   bool valid;
   vec4 where;     // debug view: xy the old image position, z solver iterations, w its residual
   vec4 fast;      // the short history at the same place (with the colour tests)
+  float coverage; // the part of the bilinear footprint whose taps matched (1: all)
 };
 
 // With chains, the history's path length also carries a tag of its chain in
@@ -166,7 +167,7 @@ bool solve_chain(inout vec2 x, uint chain, vec3 c_old, vec3 q, bool q_sky, out f
 // the previous camera, so positions far from the origin keep their precision.
 // t is the first-hit distance, target and chain this frame's (shared.h kChain*).
 History reproject(ivec2 pix, float t, vec4 target, uint chain, inout uint mask) {
-  History h = History(vec3(0.0), 0.0, 0.0, false, vec4(-1.0), vec4(0.0));
+  History h = History(vec3(0.0), 0.0, 0.0, false, vec4(-1.0), vec4(0.0), 0.0);
   vec2 size = vec2(u.width, u.height);
   // The exact ray sample 0 traced, so P is the point whose distance we have.
   vec2 ndc = (vec2(pix) + u.jitter.xy) / size * 2.0 - 1.0;
@@ -264,6 +265,7 @@ History reproject(ivec2 pix, float t, vec4 target, uint chain, inout uint mask) 
     mask |= kMaskChainMismatch;
     return h;
   }
+  h.coverage = weight_sum;
   h.colour /= weight_sum;
   h.fast /= weight_sum;
   h.distance = sky ? kInfinity : h.distance / weight_sum;
@@ -274,7 +276,7 @@ History reproject(ivec2 pix, float t, vec4 target, uint chain, inout uint mask) 
 History same_pixel(ivec2 pix) {
   vec4 c = imageLoad(hist_in, pix);
   vec4 fast = fast_history() ? imageLoad(fast_in, pix) : vec4(0.0);
-  return History(c.rgb, imageLoad(count_in, pix).r, c.a, true, vec4(vec2(pix) + u.jitter.zw, 0.0, 0.0), fast);
+  return History(c.rgb, imageLoad(count_in, pix).r, c.a, true, vec4(vec2(pix) + u.jitter.zw, 0.0, 0.0), fast, 1.0);
 }
 
 // YCoCg: luma and two chroma axes, in which a box follows colours better
@@ -346,7 +348,7 @@ void accumulate_pixel(ivec2 pix, bool primary) {
   }
   uint mask = 0u;
 
-  History h = History(vec3(0.0), 0.0, 0.0, false, vec4(-1.0), vec4(0.0));
+  History h = History(vec3(0.0), 0.0, 0.0, false, vec4(-1.0), vec4(0.0), 0.0);
   if (u.history_valid == 0u) {
     mask |= kMaskReset;
   } else {
@@ -357,10 +359,18 @@ void accumulate_pixel(ivec2 pix, bool primary) {
   float n = h.valid ? h.count : 0.0;
   // Fixed alpha (the paper's blend), or auto: the exact running mean 1/(n+1)
   // while the camera is still, never below alpha_floor while it moves.
-  if (kExtra != 0u && kMode == kAccumReproject && primary && u.extra.x > 0u && is_finite3(c))
-    request_extra(pix, h.valid ? n + 1.0 : 1.0);
   float a = u.alpha > 0.0 ? u.alpha : 1.0 / (n + 1.0);
   if (u.alpha <= 0.0 && u.camera_still == 0u) a = max(a, u.alpha_floor);
+  // With extra samples: where only part of the bilinear footprint matched (a
+  // silhouette the camera moves past: the rest of the footprint is newly
+  // revealed), the history counts only for that part. It then takes extra
+  // samples, and no less than its share in the blend.
+  bool extra = kExtra != 0u && kMode == kAccumReproject && u.extra.x > 0u;
+  if (extra && h.valid && h.coverage < 0.999) {
+    n *= h.coverage;
+    a = max(a, 1.0 / (n + 1.0));
+  }
+  if (extra && primary && is_finite3(c)) request_extra(pix, h.valid ? n + 1.0 : 1.0);
 
   // The colour tests, on frames that reproject (a moving camera; a still
   // camera takes the plain pipeline, so a converged still image is untouched).

@@ -481,9 +481,12 @@ TEST_F(Cli, ExtraSamplesGoOnlyToRejectedOrShortHistoryPixels) {
         EXPECT_NEAR(count[i], 9.0f, 1e-4f) << "a rejected pixel: its sample and 8 more, " << frame << " " << i;
       } else if (extra[i] > 0.0f) {
         ++with_history;
-        // The history it had (count before this frame's blend and extras) was under 8 frames.
+        // The history it had (count before this frame's blend and extras, scaled by the
+        // part of its footprint that matched) was under 8 frames; it is topped up to at
+        // least 1 + 8 frames' worth, by less than one sample more.
         EXPECT_LT(count[i] - extra[i] - 1.0f, 8.0f) << frame << " pixel " << i;
-        EXPECT_NEAR(count[i], 9.0f, 1e-4f) << "topped up to 1 + 8 frames' worth";
+        EXPECT_GE(count[i], 9.0f - 1e-4f) << frame << " pixel " << i;
+        EXPECT_LT(count[i], 10.0f) << frame << " pixel " << i;
       }
     }
     EXPECT_GT(rejected, 20u) << frame << ": the truck reveals pixels";

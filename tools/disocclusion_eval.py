@@ -94,7 +94,7 @@ def main():
     ap.add_argument("--size", default="160x90")
     ap.add_argument("--from-frame", type=int, default=11)
     ap.add_argument("--extra-spp", default="8", help="comma-separated --extra-spp values to compare")
-    ap.add_argument("--extra-budget", default="0.2")
+    ap.add_argument("--extra-budget", default="0.15")
     ap.add_argument("--alpha", default="0.1")
     ap.add_argument("--ref-spp", type=int, default=4096)
     ap.add_argument("--cache", default=os.path.join(report.ROOT, "out", "reference-cache"))

@@ -37,7 +37,7 @@ void add_render_flags(CLI::App* cmd, RenderFlags& f) {
                   "while the camera moves, pixels that lost their history (or have little) get up to this many extra "
                   "samples in the same frame (default 0: none; docs/reprojection.md)");
   cmd->add_option("--extra-budget", f.extra_budget,
-                  "the extra samples of a frame in all, as a fraction of its own samples (default 0.2)");
+                  "the extra samples of a frame in all, as a fraction of its own samples (default 0.15)");
   cmd->add_option("--samples-per-pass", f.samples_per_pass,
                   "raytrace samples per dispatch (default 0: automatic, at most 32768 loop iterations per pixel)");
   cmd->add_option("--tile-order", f.tile_order,

@@ -31,7 +31,7 @@ struct RenderFlags {
   std::string reproject = "chain";
   float clip_gamma = 1.5f, clamp_k = 8.0f;
   uint32_t extra_spp = 0;
-  float extra_budget = 0.2f;
+  float extra_budget = 0.15f;
   std::string tile_order = "spread";
   DeviceFlags device;
 };

@@ -36,7 +36,7 @@ struct RenderSettings {
   // little, while the camera moves: at most extra_spp a pixel a frame, and in
   // all at most extra_budget times the frame's own samples. 0: none.
   uint32_t extra_spp = 0;
-  float extra_budget = 0.2f;
+  float extra_budget = 0.15f;
 };
 
 // In the order of their indices, not of the frame (extra runs between accumulate and tonemap).
