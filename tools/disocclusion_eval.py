@@ -98,6 +98,9 @@ def main():
     ap.add_argument("--alpha", default="0.1")
     ap.add_argument("--ref-spp", type=int, default=4096)
     ap.add_argument("--cache", default=os.path.join(report.ROOT, "out", "reference-cache"))
+    ap.add_argument("--per-frame", action="store_true",
+                    help="also print, per frame, the revealed pixels' summed error split by whether their history "
+                         "was rejected, against no accumulation's at the same pixels")
     a = ap.parse_args()
 
     w, h = map(int, a.size.split("x"))
@@ -124,10 +127,20 @@ def main():
         refs = {i: engine.reference(scene_path, poses[i], a.size, a.ref_spp, depth, 1000003, "on")
                 for i in range(a.from_frame, frames)}
         masks = {i: revealed_mask(scene, poses[i], poses[i - 1], w, h) for i in first}
-        none_err = none_rays = None
+        none_err = none_rays = none_px = None
         for name, args in variants:
             images = run_sequence(engine, scene_path, path, frames, a.size, args)
             err = {i: clipped_error(images[i][0], refs[i]) for i in range(a.from_frame, frames)}
+            none_px = none_px if none_px is not None else err
+            if a.per_frame and name != "none":
+                for i in first:
+                    rej = masks[i] & (images[i][1] < 0.5)
+                    acc = masks[i] & (images[i][1] >= 0.5)
+                    print("    %s %s frame %d: revealed %d; rejected %d, summed error %.2f (none %.2f); accepted %d, "
+                          "%.2f (none %.2f); pixels at the clipped error 1: %d (none %d)" % (
+                              path, name, i, masks[i].sum(), rej.sum(), err[i][rej].sum(), none_px[i][rej].sum(),
+                              acc.sum(), err[i][acc].sum(), none_px[i][acc].sum(),
+                              (err[i][masks[i]] >= 1).sum(), (none_px[i][masks[i]] >= 1).sum()), flush=True)
             at_reveal = float(np.mean([err[i][masks[i]].mean() for i in first]))
             curve = [float(np.mean([err[i + j][masks[i]].mean() for i in first])) for j in range(TRACK)]
             if images[0][2] is not None and name != "none":
