@@ -98,6 +98,8 @@ def main():
     ap.add_argument("--alpha", default="0.1")
     ap.add_argument("--ref-spp", type=int, default=4096)
     ap.add_argument("--cache", default=os.path.join(report.ROOT, "out", "reference-cache"))
+    ap.add_argument("--args", default="", help="more render arguments for the reprojecting variants, e.g. "
+                    "\"--reproject chain+nclip\"")
     ap.add_argument("--per-frame", action="store_true",
                     help="also print, per frame, the revealed pixels' summed error split by whether their history "
                          "was rejected, against no accumulation's at the same pixels")
@@ -111,10 +113,12 @@ def main():
             "up": scene["camera"].get("up", [0, 1, 0]), "vfov": scene["camera"]["vfov"]}
     depth = scene.get("render", {}).get("max_depth", 8)
     engine = report.Engine(a.bin, a.cache, tempfile.mkdtemp(prefix="afterglow-disocclusion-"))
-    variants = [("none", ["--accumulate", "none"]), ("reproject", ["--accumulate", "reproject", "--alpha", a.alpha])]
+    more = a.args.split()
+    label = "reproject" + (" " + a.args if a.args else "")
+    variants = [("none", ["--accumulate", "none"]), (label, ["--accumulate", "reproject", "--alpha", a.alpha] + more)]
     for n in a.extra_spp.split(","):
-        variants.append(("reproject, --extra-spp %s" % n, ["--accumulate", "reproject", "--alpha", a.alpha,
-                                                          "--extra-spp", n, "--extra-budget", a.extra_budget]))
+        variants.append(("%s, --extra-spp %s" % (label, n), ["--accumulate", "reproject", "--alpha", a.alpha,
+                                                             "--extra-spp", n, "--extra-budget", a.extra_budget] + more))
     print("scene %s, %s, 1 spp, alpha %s, pixels revealed in frames %d-%d followed for %d frames, references %d spp, "
           "extra budget %s of the frame's samples\n" % (a.scene, a.size, a.alpha, a.from_frame, a.from_frame + 4, TRACK,
                                                        a.ref_spp, a.extra_budget))
