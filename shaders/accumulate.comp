@@ -315,6 +315,10 @@ vec4 neighbourhood(ivec2 pix) {
   return vec4(mean, sqrt(max(0.0, sum2 / 9.0 - my * my)));
 }
 
+// With extra samples, a history whose matched part of the bilinear footprint is
+// smaller is rejected (0.5 and 1.0 measured worse on orbit and truck, docs/reprojection.md).
+const float kExtraMinCoverage = 0.9;
+
 // Lists the pixel for the extra-sample stage (extra.comp) when its history,
 // after this frame, is worth fewer than 1 + extra.x / S frames: it wants what
 // it lacks, in samples, at most extra.x. have: frames in its history after
@@ -363,12 +367,21 @@ void accumulate_pixel(ivec2 pix, bool primary) {
   if (u.alpha <= 0.0 && u.camera_still == 0u) a = max(a, u.alpha_floor);
   // With extra samples: where only part of the bilinear footprint matched (a
   // silhouette the camera moves past: the rest of the footprint is newly
-  // revealed), the history counts only for that part. It then takes extra
-  // samples, and no less than its share in the blend.
+  // revealed), that part's history belongs to a neighbour, often of another
+  // radiance (lit ground beside a shadow). Under kExtraMinCoverage of the
+  // footprint it is rejected, and the pixel takes extra samples instead; above,
+  // it counts only for its part, and takes extra samples for the rest and no
+  // less than its share in the blend (docs/reprojection.md).
   bool extra = kExtra != 0u && kMode == kAccumReproject && u.extra.x > 0u;
   if (extra && h.valid && h.coverage < 0.999) {
-    n *= h.coverage;
-    a = max(a, 1.0 / (n + 1.0));
+    if (h.coverage < kExtraMinCoverage) {
+      h.valid = false;
+      n = 0.0;
+      mask |= kMaskPartial;
+    } else {
+      n *= h.coverage;
+      a = max(a, 1.0 / (n + 1.0));
+    }
   }
   if (extra && primary && is_finite3(c)) request_extra(pix, h.valid ? n + 1.0 : 1.0);
 

@@ -137,6 +137,7 @@ AG_CONST kMaskNanReplaced = 16u; // this frame's sample was not finite and was r
 AG_CONST kMaskChain = 32u;       // the pixel shows a specular chain and was reprojected through it
 AG_CONST kMaskChainMismatch = 64u;  // rejected: the history at the old position shows another chain
 AG_CONST kMaskSolveFailed = 128u;   // rejected: the old position through the chain was not found
+AG_CONST kMaskPartial = 256u;       // rejected (with extra samples only): under kExtraMinCoverage of the footprint matched
 // Bits 16-23: the extra samples the pixel got this frame (extra.comp), at most 255.
 AG_CONST kMaskExtraShift = 16u;
 

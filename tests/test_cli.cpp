@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -491,6 +492,9 @@ TEST_F(Cli, ExtraSamplesGoOnlyToRejectedOrShortHistoryPixels) {
     }
     EXPECT_GT(rejected, 20u) << frame << ": the truck reveals pixels";
     EXPECT_EQ(rejected_with_all, rejected) << frame;
+    // Some were rejected because only part of their footprint matched (reason 6).
+    auto reason = ag::io::read_exr_channel(f, "reject_reason.Y", w, h);
+    EXPECT_GT(std::count(reason.begin(), reason.end(), 6.0f), 0) << frame;
     std::printf("%s: %zu rejected, %zu topped-up pixels with history\n", frame, rejected, with_history);
   }
   EXPECT_EQ(r.err, "");
@@ -535,6 +539,20 @@ TEST_F(Cli, ExtraSamplesAreDeterministic) {
     EXPECT_FALSE(sa.empty());
     EXPECT_TRUE(sa == sb) << a;
   }
+}
+
+// Without extra samples the footprint rule is not compiled in: the paper's
+// reprojection (and the chain's) decide alone, as before.
+TEST_F(Cli, NoPartialFootprintRejectionWithoutExtraSamples) {
+  Result r = run("dump " AFTERGLOW_SOURCE_DIR "/scenes/paper.json --size 96x54 --frames 12 --camera-path truck:0.08 "
+                 "--out " + path("dump"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  uint32_t w = 0, h = 0;
+  auto reason = ag::io::read_exr_channel(path("dump/frame_0012.exr"), "reject_reason.Y", w, h);
+  auto extra = ag::io::read_exr_channel(path("dump/frame_0012.exr"), "extra_samples.Y", w, h);
+  EXPECT_EQ(std::count(reason.begin(), reason.end(), 6.0f), 0);
+  EXPECT_EQ(std::count(extra.begin(), extra.end(), 0.0f), long(extra.size()));
+  EXPECT_GT(std::count(reason.begin(), reason.end(), 2.0f), 20) << "distance rejections as before";
 }
 
 TEST_F(Cli, BadExtraSampleFlags) {

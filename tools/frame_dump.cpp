@@ -14,7 +14,8 @@ void write_frame_dump(const std::string& path, const FrameImages& img) {
     mask[i] = (img.mask[i] & gpu::kMaskAccepted) ? 1.0f : 0.0f;
     nan_replaced[i] = (img.mask[i] & gpu::kMaskNanReplaced) ? 1.0f : 0.0f;
   }
-  // 0 accepted, 1 off screen, 2 distance, 3 reset, 4 another chain, 5 chain solve failed
+  // 0 accepted, 1 off screen, 2 distance, 3 reset, 4 another chain, 5 chain solve failed,
+  // 6 only part of the footprint matched (with extra samples)
   std::vector<float> reason(n, 0.0f), chain(n, 0.0f), extra(n, 0.0f);
   for (size_t i = 0; i < img.mask.size(); ++i) {
     uint32_t m = img.mask[i];
@@ -23,6 +24,7 @@ void write_frame_dump(const std::string& path, const FrameImages& img) {
                 : (m & gpu::kMaskReset)         ? 3.0f
                 : (m & gpu::kMaskChainMismatch) ? 4.0f
                 : (m & gpu::kMaskSolveFailed)   ? 5.0f
+                : (m & gpu::kMaskPartial)       ? 6.0f
                                                 : 0.0f;
     chain[i] = (m & gpu::kMaskChain) ? 1.0f : 0.0f;
     extra[i] = float((m >> gpu::kMaskExtraShift) & 255u);
