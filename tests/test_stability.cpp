@@ -297,6 +297,25 @@ TEST(Stability, NonFiniteSamplesNeverEnterHistory) {
   });
 }
 
+// Case 8b: with extra samples, the non-finite samples of the raytrace stage
+// still never enter history, and the extra stage adds none: the pixels with
+// an injected sample have no history to keep on the first moving frames.
+TEST(Stability, NonFiniteSamplesNeverEnterHistoryWithExtraSamples) {
+  Scene scene = parse_scene(paper_scaled(1.0), "paper.json");
+  RenderSettings s = small(48, 27, 1, 8, gpu::kAccumReproject, 0.1f);
+  s.inject_nonfinite = true;
+  s.extra_spp = 8;
+  s.extra_budget = 1000.0f;
+  render_sequence(scene, s, parse_camera_path("truck:0.1"), 6, {1, 5}, [&](uint32_t f, const FrameImages& img) {
+    EXPECT_FALSE(all_finite(img.raw)) << "the switch injects";
+    EXPECT_TRUE(all_finite(img.colour)) << "frame " << f;
+    EXPECT_TRUE(all_finite(img.count)) << "frame " << f;
+    size_t extra = 0;
+    for (uint32_t m : img.mask) extra += (m >> gpu::kMaskExtraShift) & 255u;
+    EXPECT_GT(extra, 0u) << "frame " << f << ": the moving camera takes extra samples";
+  });
+}
+
 // Case 6: the blend is unbiased for every alpha, and fp32 history is needed.
 TEST(Stability, BlendIsUnbiasedForEveryAlpha) {
   const char* plane = R"({
