@@ -33,7 +33,7 @@ def mean(rs, key):
 
 
 # The grid (2 paths x 2 spp x 2 modes), and on the moving path plain accumulation and the paper's reprojection.
-check(len(rows) == (2 * 2 * 2 + 2) * 8, "one row per scene path, spp, mode, variant and frame: %d" % len(rows))
+check(len(rows) == (2 * 2 * 2 + 3) * 8, "one row per scene path, spp, mode, variant and frame: %d" % len(rows))
 for r in rows:
     check(math.isfinite(float(r["relmse"])) and float(r["relmse"]) >= 0, "finite relMSE: %s" % r)
     check(float(r["gpu_ms"]) > 0, "GPU time recorded: %s" % r)
@@ -59,8 +59,10 @@ for name in ("error-vs-time-paper.png", "error-over-frames-paper.png", "recovery
     check(os.path.getsize(os.path.join(out, name)) > 1000, "%s written" % name)
 summary = json.load(open(os.path.join(out, "summary.json")))
 check(summary["references_rendered"] + summary["references_cached"] >= 9, "references counted")
-check(list(summary["recovery"]) == ["paper orbit:2"], "a recovery curve for the moving path only: %s" % list(summary["recovery"]))
-check(len(summary["recovery"].get("paper orbit:2", {})) >= 1, "the recovery curve has points")
+check(sorted(summary["recovery"]) == ["paper orbit:2 chain", "paper orbit:2 chain+extra4"],
+      "a recovery curve for the moving path only, without and with extra samples: %s" % list(summary["recovery"]))
+for k in ("paper orbit:2 chain", "paper orbit:2 chain+extra4"):
+    check(len(summary["recovery"].get(k, {})) >= 1, "the recovery curve %s has points" % k)
 
 if failures:
     print("report check failed:\n  " + "\n  ".join(failures))

@@ -240,7 +240,12 @@ class Engine:
         if mode != "none":
             args += ["--alpha", alpha]
         if mode == "reproject":
-            args += ["--reproject", reproject]
+            # A "+extraN" part of the variant is --extra-spp N (docs/reprojection.md), the rest --reproject.
+            parts = reproject.split("+")
+            extra = [x for x in parts if x.startswith("extra")]
+            args += ["--reproject", "+".join(x for x in parts if not x.startswith("extra"))]
+            for x in extra:
+                args += ["--extra-spp", x[len("extra"):]]
         t0 = time.time()
         self.run(args)
         wall = time.time() - t0
@@ -262,7 +267,7 @@ def run_report(a):
     engine = Engine(a.bin, a.cache, work)
     os.makedirs(a.out, exist_ok=True)
     rows = []
-    recovery = {}  # (scene, path) -> {age: [relmse values]}
+    recovery = {}  # (scene, path, variant) -> {age: [relmse values]}
     device = ""
     t_start = time.time()
     for scene_name in a.scenes:
@@ -293,6 +298,7 @@ def run_report(a):
             for lights, spp, mode, alpha, variant in configs:
                 images, ms, device, _ = engine.sequence(scene_path, path, a.frames, a.size, spp, mode,
                                                         alpha, 1, lights, variant)
+                age = None  # frames since each pixel's history was last rejected (1: this frame)
                 for i, (rgb, mask, count) in enumerate(images):
                     ref = refs[min(i, distinct - 1)]
                     cls = classes[min(i, distinct - 1)]
@@ -309,16 +315,20 @@ def run_report(a):
                         "relmse_diffuse": rel_d, "relmse_specular": rel_s, "relmse_rejected": rel_r,
                         "rejected_fraction": float(rejected.mean()) if rejected is not None else float("nan"),
                     })
-                    # Recovery of disoccluded pixels: error against the age of their history.
-                    if (mode == "reproject" and variant == "chain" and alpha == a.alphas[-1] and spp == 1
-                            and count is not None and i > 0 and path != "static" and lights == a.lights[0]
-                            and path in a.paths):
+                    # Recovery of disoccluded pixels: error against the age of their history, counted
+                    # in frames at the pixel (the count of frames in the history is not an age once
+                    # extra samples add fractions of frames to it).
+                    if mask is not None:
+                        age = np.ones(mask.shape, dtype=np.int32) if age is None else np.where(mask < 0.5, 1, age + 1)
+                    if (mode == "reproject" and variant in a.recovery_variants and alpha == a.alphas[-1]
+                            and spp == 1 and age is not None and i > 0 and path != "static"
+                            and lights == a.lights[0] and path in a.paths):
                         rel = ((rgb - ref) ** 2 / (ref * ref + 0.01)).mean(-1)
-                        rec = recovery.setdefault((scene_name, path), {})
-                        for age in range(1, a.frames + 1):
-                            sel = count == age
+                        rec = recovery.setdefault((scene_name, path, variant), {})
+                        for k in range(1, i + 1):
+                            sel = age == k
                             if sel.sum() >= 20:  # enough pixels for a mean
-                                rec.setdefault(age, []).append(float(rel[sel].mean()))
+                                rec.setdefault(k, []).append(float(rel[sel].mean()))
                 print("  %s %s light sampling %s spp %d %s%s alpha %s: relMSE (last frame) %.4g, %.2f ms/frame" % (
                     scene_name, path, lights, spp, mode, "" if variant == "-" else " " + variant, alpha,
                     rows[-1]["relmse"], np.median(ms)), flush=True)
@@ -362,7 +372,7 @@ def write_outputs(a, rows, recovery, device, total, engine):
         json.dump({"device": device, "size": a.size, "frames": a.frames, "ref_spp": a.ref_spp,
                    "seconds": total, "reference_seconds": engine.reference_seconds,
                    "references_rendered": engine.references_rendered, "references_cached": engine.references_cached,
-                   "summary": summary, "recovery": {"%s %s" % k: {str(age): float(np.mean(v)) for age, v in rec.items()}
+                   "summary": summary, "recovery": {" ".join(k): {str(age): float(np.mean(v)) for age, v in rec.items()}
                                                     for k, rec in recovery.items()}}, f, indent=1)
     figures = make_plots(a, rows, summary, recovery)
     if a.docs:
@@ -434,12 +444,14 @@ def make_plots(a, rows, summary, recovery):
 
     if recovery:
         fig, ax = plt.subplots(figsize=(5.5, 3.8))
-        for (scene, path), rec in recovery.items():
+        for (scene, path, variant), rec in recovery.items():
             ages = sorted(rec)
-            ax.semilogy(ages, [np.mean(rec[k]) for k in ages], marker=".", label="%s %s" % (scene, path))
+            ax.semilogy(ages, [np.mean(rec[k]) for k in ages], marker=".", linestyle="--" if "extra" in variant else "-",
+                        label="%s %s %s" % (scene, path, variant))
         ax.set_xlabel("frames accumulated since the history was rejected")
         ax.set_ylabel("relMSE of those pixels")
-        ax.set_title("Recovery of disoccluded pixels (reproject, 1 spp, alpha %s)" % a.alphas[-1], fontsize=9)
+        ax.set_title("Recovery of disoccluded pixels (reproject, 1 spp, alpha %s; dashed: extra samples)" % a.alphas[-1],
+                     fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
         fig.tight_layout()
@@ -467,8 +479,9 @@ def variant_answers(a, summary, scene, L, answers):
     L.append("\n### %s: reprojection variants\n" % scene)
     L.append("1 spp, light sampling on. `paper`: the paper's reprojection by the first hit; `chain`: mirror and glass "
              "pixels reprojected through their specular chain (the default); `+clip`: the history clipped to a short "
-             "history's box; `+clamp`: the firefly clamp (docs/reprojection.md). Ratios are to no accumulation on "
-             "the same path and pixels.\n")
+             "history's box; `+clamp`: the firefly clamp; `+extra4`: up to 4 extra samples in the frame for pixels "
+             "that lose their history or have little (`--extra-spp 4`, docs/reprojection.md). GPU ms include the "
+             "extra stage. Ratios are to no accumulation on the same path and pixels.\n")
     L.append("| path | accumulate | alpha | GPU ms/frame | relMSE | mirror + glass | diffuse | whole / none | "
              "mirror + glass / none | diffuse / none |")
     L.append("|---|---|---|---:|---:|---:|---:|---:|---:|---:|")
@@ -505,7 +518,7 @@ def variant_answers(a, summary, scene, L, answers):
                 ("Not everywhere: at worst %.2fx no accumulation." % worst_chain)))
         parts = []
         for v in a.variants:
-            if v in ("paper", "chain"):
+            if v in ("paper", "chain") or "extra" in v:
                 continue
             ratios = []
             for path in a.variant_paths:
@@ -518,6 +531,19 @@ def variant_answers(a, summary, scene, L, answers):
             answers.append("- **%s, what the colour tests buy** (alpha %s, whole image, over the paths): %s "
                            "(below 1: better; the clamp's bias on the converged image is measured by "
                            "`tools/clamp_bias.py`, docs/reprojection.md)." % (scene, alpha, "; ".join(parts)))
+        extra = []
+        for v in a.variants:
+            if "extra" not in v:
+                continue
+            for path in a.variant_paths:
+                ch, x = get(path, alpha, "reproject", "chain"), get(path, alpha, "reproject", v)
+                if ch and x:
+                    extra.append("`%s` %.2fx the error of `chain` (GPU ms %.2fx)" % (
+                        path, x["relmse"] / ch["relmse"], x["ms"] / ch["ms"]))
+        if extra:
+            answers.append("- **%s, what extra samples for lost history buy** (`chain+extra4`, alpha %s, whole "
+                           "image): %s; at the newly revealed pixels themselves, `tools/disocclusion_eval.py` "
+                           "(docs/reprojection.md)." % (scene, alpha, "; ".join(extra)))
 
 
 def write_markdown(a, summary, recovery, device, total, engine, figures):
@@ -608,9 +634,10 @@ def write_markdown(a, summary, recovery, device, total, engine, figures):
                     "accumulation (figure `recovery.png`)." % (
                         scene, path, fmt(100 * rp["rejected_fraction"], 2), fmt(rp["rejected"]), fmt(rp["relmse"]),
                         fmt(no["relmse"])))
-        for (sc, path), rec in recovery.items():
+        for (sc, path, variant), rec in recovery.items():
             if sc != scene or len(rec) < 3:
                 continue
+            how = "reproject `%s`" % variant
             ages = sorted(rec)
             curve = {k: float(np.mean(rec[k])) for k in ages}
             steady = curve[ages[-1]]
@@ -618,15 +645,15 @@ def write_markdown(a, summary, recovery, device, total, engine, figures):
             if first > 2 * steady:
                 within = next(k for k in ages if curve[k] <= 2 * steady)
                 answers.append(
-                    "- **%s, recovery after disocclusion under `%s`** (reproject, 1 spp, alpha %s, figure "
+                    "- **%s, recovery after disocclusion under `%s`** (%s, 1 spp, alpha %s, figure "
                     "`recovery.png`): pixels whose history was rejected have relMSE %s on their first frame; it "
                     "falls to within 2x of the %s of pixels with %d frames of history after %d frames." % (
-                        scene, path, a.alphas[-1], fmt(first), fmt(steady), ages[-1], within))
+                        scene, path, how, a.alphas[-1], fmt(first), fmt(steady), ages[-1], within))
             else:
                 answers.append(
-                    "- **%s, recovery after disocclusion under `%s`**: the few rejected pixels (relMSE %s on their "
-                    "first frame) are no noisier than those with %d frames of history (%s): too few to measure a "
-                    "recovery." % (scene, path, fmt(first), ages[-1], fmt(steady)))
+                    "- **%s, recovery after disocclusion under `%s`** (%s): the rejected pixels (relMSE %s on their "
+                    "first frame) are no noisier than those with %d frames of history (%s): they recover at once, "
+                    "or are too few to measure a recovery." % (scene, path, how, fmt(first), ages[-1], fmt(steady)))
         if "on" in a.lights and "off" in a.lights:
             for path in a.paths:
                 for mode, alpha in (("none", "-"), ("reproject", a.alphas[-1])):
@@ -682,7 +709,7 @@ def main():
         a.size, a.frames, a.ref_spp = a.size or "64x36", a.frames or 8, a.ref_spp or 512
         a.scenes, a.paths = ["paper"], ["static", "orbit:2"]
         a.spp, a.modes, a.alphas, a.lights = [1, 4], ["none", "reproject"], ["auto"], ["on"]
-        a.variant_paths, a.variants, a.variant_alphas = ["orbit:2"], ["paper", "chain"], ["auto"]
+        a.variant_paths, a.variants, a.variant_alphas = ["orbit:2"], ["paper", "chain", "chain+extra4"], ["auto"]
         a.out = a.out or os.path.join(ROOT, "out", "report-quick")
     else:
         a.size, a.frames, a.ref_spp = a.size or "320x180", a.frames or 16, a.ref_spp or 4096
@@ -690,11 +717,12 @@ def main():
         a.spp, a.modes, a.alphas = [1, 2, 4, 8, 16], ["none", "plain", "reproject"], ["0.1", "0.2", "auto"]
         a.lights = ["on", "off"]  # light sampling, and the paper's tracer
         a.variant_paths = ["orbit:1", "pan:1", "truck:0.05", "dolly:0.05"]
-        a.variants = ["paper", "chain", "chain+clip", "chain+clamp", "chain+clip+clamp"]
+        a.variants = ["paper", "chain", "chain+clip", "chain+clamp", "chain+clip+clamp", "chain+extra4"]
         a.variant_alphas = ["0.1", "auto"]
         a.out = a.out or os.path.join(ROOT, "docs", "results")
         a.docs = a.docs or os.path.join(ROOT, "docs", "results.md")
     a.device_note = "lavapipe" if not a.quick else "quick"
+    a.recovery_variants = ["chain", "chain+extra4"]  # the recovery figure: without and with extra samples
     if a.ref_spp < 4096 and not a.quick:
         sys.exit("--ref-spp: the report's references need at least 4096 spp")
     if a.replot:
@@ -718,8 +746,9 @@ def replot(a):
             rows.append(r)
     with open(os.path.join(a.out, "summary.json")) as f:
         old = json.load(f)
-    recovery = {tuple(k.split(" ", 1)): {int(age): [v] for age, v in rec.items()}
-                for k, rec in old["recovery"].items() if not k.endswith(" static")}
+    recovery = {tuple(k.split(" ", 2)) if k.count(" ") >= 2 else tuple(k.split(" ", 1)) + ("chain",):
+                {int(age): [v] for age, v in rec.items()}
+                for k, rec in old["recovery"].items() if " static" not in k}
 
     class Past:
         reference_seconds = old["reference_seconds"]
