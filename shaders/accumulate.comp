@@ -372,8 +372,12 @@ void accumulate_pixel(ivec2 pix, bool primary) {
   // footprint it is rejected, and the pixel takes extra samples instead; above,
   // it counts only for its part, and takes extra samples for the rest and no
   // less than its share in the blend (docs/reprojection.md).
+  // Not for a pixel with a specular chain: its taps are tested by the path
+  // length through the chain, which varies across a curved mirror's
+  // footprint, so a partial match there is no silhouette (rejecting them made
+  // mirror and glass pixels 7x worse in the report).
   bool extra = kExtra != 0u && kMode == kAccumReproject && u.extra.x > 0u;
-  if (extra && h.valid && h.coverage < 0.999) {
+  if (extra && h.valid && h.coverage < 0.999 && chain == 0u) {
     if (h.coverage < kExtraMinCoverage) {
       h.valid = false;
       n = 0.0;
