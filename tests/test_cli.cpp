@@ -492,9 +492,18 @@ TEST_F(Cli, ExtraSamplesGoOnlyToRejectedOrShortHistoryPixels) {
     }
     EXPECT_GT(rejected, 20u) << frame << ": the truck reveals pixels";
     EXPECT_EQ(rejected_with_all, rejected) << frame;
-    // Some were rejected because only part of their footprint matched (reason 6).
+    // Some were rejected because only part of their footprint matched (reason 6),
+    // never a mirror or glass pixel (its taps are tested through its chain).
     auto reason = ag::io::read_exr_channel(f, "reject_reason.Y", w, h);
+    auto chain = ag::io::read_exr_channel(f, "chain.Y", w, h);
     EXPECT_GT(std::count(reason.begin(), reason.end(), 6.0f), 0) << frame;
+    size_t chain_partial = 0, chained = 0;
+    for (size_t i = 0; i < reason.size(); ++i) {
+      chained += chain[i] > 0.0f;
+      chain_partial += chain[i] > 0.0f && reason[i] == 6.0f;
+    }
+    EXPECT_GT(chained, 100u) << frame;
+    EXPECT_EQ(chain_partial, 0u) << frame;
     std::printf("%s: %zu rejected, %zu topped-up pixels with history\n", frame, rejected, with_history);
   }
   EXPECT_EQ(r.err, "");
