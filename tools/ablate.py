@@ -12,6 +12,7 @@ build. The images of an ablated build are wrong by design: only its times mean
 anything.
 
     python3 tools/ablate.py --list
+    python3 tools/ablate.py --build-only /tmp/ablated --ablation extra-coverage-0.5   # a build for --bin
     python3 tools/ablate.py --rounds 5 --ablation raytrace-no-store \\
         --ablation accumulate-no-history-store --ablation accumulate-no-count-store
 """
@@ -65,6 +66,12 @@ ABLATIONS = {
         "accumulate.comp", "  vec4 raw = raw_colour[pix.y * u.width + pix.x];",
         "  vec4 raw = vec4(0.5, 0.5, 0.5, 3.0 + float(pix.x) * 1e-3);",
         "the raw colour's buffer read"),
+    "extra-coverage-0.5": (
+        "accumulate.comp", "const float kExtraMinCoverage = 0.9;", "const float kExtraMinCoverage = 0.5;",
+        "not taken out: with extra samples, reject a history under 50 % of its footprint matched (not 90 %)"),
+    "extra-coverage-1.0": (
+        "accumulate.comp", "const float kExtraMinCoverage = 0.9;", "const float kExtraMinCoverage = 1.0;",
+        "not taken out: with extra samples, reject every partly matched history"),
     "tonemap-no-store": (
         "tonemap.comp", "  imageStore(out_ldr, pix, vec4(srgb_encode(c), 1.0));",
         "  vec3 o = srgb_encode(c);\n  if (o.r < -1.0) imageStore(out_ldr, pix, vec4(o, 1.0));",
@@ -115,6 +122,8 @@ def main():
     ap.add_argument("--ablation", action="append", default=[], help="a name from --list; repeatable")
     ap.add_argument("--rounds", type=int, default=4)
     ap.add_argument("--list", action="store_true", help="list the ablations and exit")
+    ap.add_argument("--build-only", metavar="DIR",
+                    help="only write the edited builds to DIR/NAME/afterglow (for other tools' --bin) and exit")
     a = ap.parse_args()
     if a.list or not a.ablation:
         for k, v in ABLATIONS.items():
@@ -123,6 +132,12 @@ def main():
     for name in a.ablation:
         if name not in ABLATIONS:
             raise SystemExit("ablate: --ablation: no ablation named %s (see --list)" % name)
+    if a.build_only:
+        for name in a.ablation:
+            if os.path.exists(os.path.join(a.build_only, name)):
+                shutil.rmtree(os.path.join(a.build_only, name))
+            print(make_build(a.exe, name, ABLATIONS[name], a.build_only))
+        return
     common = shlex.split(a.bench_args)
     with tempfile.TemporaryDirectory() as work:
         builds = {"(none)": make_build(a.exe, "base", None, work)}

@@ -10,7 +10,6 @@
 #include <fstream>
 #include <map>
 #include <memory>
-#include <optional>
 #include <sstream>
 
 #include "camera/camera_path.h"
@@ -215,12 +214,7 @@ int run_view(ViewCommand& c) {
   // sits here for most of the frame. Presenting frame N-1 after submitting
   // frame N was tried: the present then waits for N as well (measured: no
   // change, docs/performance.md).
-  std::optional<uint32_t> pending;  // a swapchain image rendered but not yet presented
-  VkResult last_acquire = VK_SUCCESS;
-  auto present_pending = [&] {
-    if (!pending) return;
-    uint32_t image = *pending;
-    pending.reset();
+  auto present = [&](uint32_t image, VkResult acquired) {
     VkPresentInfoKHR pi{VK_STRUCTURE_TYPE_PRESENT_INFO_KHR};
     pi.waitSemaphoreCount = 1;
     pi.pWaitSemaphores = &sc.rendered[image];
@@ -228,14 +222,13 @@ int run_view(ViewCommand& c) {
     pi.pSwapchains = &sc.swapchain;
     pi.pImageIndices = &image;
     VkResult pr = vkQueuePresentKHR(ctx.queue, &pi);
-    if (pr == VK_ERROR_OUT_OF_DATE_KHR || pr == VK_SUBOPTIMAL_KHR || last_acquire == VK_SUBOPTIMAL_KHR)
+    if (pr == VK_ERROR_OUT_OF_DATE_KHR || pr == VK_SUBOPTIMAL_KHR || acquired == VK_SUBOPTIMAL_KHR)
       resized = true;
     else
       VK_CHECK(pr);
   };
 
   auto recreate = [&] {
-    present_pending();
     int w = 0, h = 0;
     window.framebuffer_size(w, h);
     if (w == 0 || h == 0) return;
@@ -279,7 +272,6 @@ int run_view(ViewCommand& c) {
     int w = 0, h = 0;
     window.framebuffer_size(w, h);
     if (w == 0 || h == 0 || paused) {  // minimised or paused: render nothing
-      present_pending();
       window.wait(0.05);
       ++iteration;
       continue;
@@ -329,7 +321,6 @@ int run_view(ViewCommand& c) {
       continue;
     }
     if (acq != VK_SUBOPTIMAL_KHR) VK_CHECK(acq);
-    last_acquire = acq;
 
     present::Swapchain* scp = &sc;
     PresentHook hook{sc.acquired[slot], sc.rendered[image], [&, scp, image](VkCommandBuffer cmd, const vk::Image& ldr) {
@@ -344,8 +335,7 @@ int run_view(ViewCommand& c) {
     if (rdoc_frame) rdoc->EndFrameCapture(nullptr, nullptr);
 #endif
     double submit_ms = ms_since(t_phase);
-    pending = image;
-    present_pending();
+    present(image, acq);
     double present_ms = ms_since(t_phase);
     if (steady) {
       phase_other += other_ms;
@@ -400,7 +390,6 @@ int run_view(ViewCommand& c) {
     }
     if (c.max_frames && rendered >= c.max_frames) break;
   }
-  present_pending();
   renderer.finish();
   if (capturing) {
     write_camera_path(c.capture_file, captured, &capture_settings, c.flags.scene);

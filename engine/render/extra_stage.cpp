@@ -41,12 +41,9 @@ ExtraStage create_extra_stage(const vk::Context& ctx, VkDescriptorPool pool, con
 void record_extra(VkCommandBuffer cmd, const ExtraStage& st, uint32_t slot, uint32_t parity, const vk::Buffer& list,
                   bool write_mask) {
   const uint32_t push = write_mask ? 1u : 0u;
-  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, st.pipeline.pipeline);
-  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, st.pipeline.layout, 0, 1, &st.sets[slot * 2 + parity],
-                          0, nullptr);
   vkCmdPushConstants(cmd, st.pipeline.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(push), &push);
   // The group count is the list header's first three words, which accumulate wrote.
-  vkCmdDispatchIndirect(cmd, list.buffer, 0);
+  vk::dispatch_indirect(cmd, st.pipeline, st.sets[slot * 2 + parity], list.buffer, 0);
 }
 
 void destroy(const vk::Context& ctx, ExtraStage& st) {

@@ -341,9 +341,8 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
     // Tonemap reads the accumulated colour (or the raw colour, made visible
     // above) and overwrites the rgba8 image, which the previous frame's copy
     // or presentation read.
-    std::vector<vk::ImageBarrier> before_tonemap = {before_write(ldr_)};
-    if (acc) before_tonemap.push_back(before_read(hist_out));
-    vk::image_barriers(ctx_, cmd, before_tonemap.data(), uint32_t(before_tonemap.size()));
+    vk::ImageBarrier before_tonemap[] = {before_write(ldr_), before_read(hist_out)};
+    vk::image_barriers(ctx_, cmd, before_tonemap, acc ? 2 : 1);
     vk::begin_stage(ctx_, cmd, slot.timer, kStageTonemap);
     record_tonemap(cmd, tonemap_, slot_index, acc ? p : kTonemapRaw, w, h);
     vk::end_stage(ctx_, cmd, slot.timer, kStageTonemap);

@@ -100,6 +100,13 @@ void dispatch_2d(VkCommandBuffer cmd, const ComputePipeline& p, VkDescriptorSet 
   vkCmdDispatch(cmd, (width + tile_x - 1) / tile_x, (height + tile_y - 1) / tile_y, 1);
 }
 
+void dispatch_indirect(VkCommandBuffer cmd, const ComputePipeline& p, VkDescriptorSet set, VkBuffer args,
+                       VkDeviceSize offset) {
+  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, p.pipeline);
+  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, p.layout, 0, 1, &set, 0, nullptr);
+  vkCmdDispatchIndirect(cmd, args, offset);
+}
+
 std::vector<VkDescriptorSet> allocate_sets(const Context& ctx, VkDescriptorPool pool, VkDescriptorSetLayout layout,
                                            uint32_t count) {
   std::vector<VkDescriptorSet> sets(count);

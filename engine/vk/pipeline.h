@@ -50,6 +50,10 @@ struct DescriptorWrite {
 // guard the image bounds).
 void dispatch_2d(VkCommandBuffer cmd, const ComputePipeline& p, VkDescriptorSet set, uint32_t width,
                  uint32_t height, uint32_t tile_x, uint32_t tile_y);
+// Binds the pipeline and its one set, and dispatches the group counts the
+// device wrote at offset of args (VkDispatchIndirectCommand).
+void dispatch_indirect(VkCommandBuffer cmd, const ComputePipeline& p, VkDescriptorSet set, VkBuffer args,
+                       VkDeviceSize offset);
 
 // count sets of one layout from the pool (freed with the pool).
 std::vector<VkDescriptorSet> allocate_sets(const Context& ctx, VkDescriptorPool pool, VkDescriptorSetLayout layout,
