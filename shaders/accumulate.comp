@@ -44,7 +44,7 @@ layout(binding = kAcBindingFastIn, rgba32f) uniform readonly image2D fast_in;
 layout(binding = kAcBindingFastOut, rgba32f) uniform writeonly image2D fast_out;
 layout(std430, binding = kAcBindingExtraList) buffer ExtraBlock {
   ExtraListHeader extra_header;
-  uvec2 extra_entries[];  // x pixel index, y samples wanted
+  uvec4 extra_entries[];  // shared.h kExtraPartial
 };
 
 #include "random.glsl"
@@ -315,21 +315,23 @@ vec4 neighbourhood(ivec2 pix) {
   return vec4(mean, sqrt(max(0.0, sum2 / 9.0 - my * my)));
 }
 
-// With extra samples, a history whose matched part of the bilinear footprint is
-// smaller is rejected (0.5 and 1.0 measured worse on orbit and truck, docs/reprojection.md).
-const float kExtraMinCoverage = 0.9;
-
 // Lists the pixel for the extra-sample stage (extra.comp) when its history,
 // after this frame, is worth fewer than 1 + extra.x / S frames: it wants what
 // it lacks, in samples, at most extra.x. have: frames in its history after
-// this frame's blend (1 for a pixel that lost its history).
-void request_extra(ivec2 pix, float have) {
+// this frame's blend (1 for a pixel that lost its history). A partial history
+// (partial_count > 0) wants extra.x and goes with the entry, to be tested.
+void request_extra(ivec2 pix, float have, vec3 partial_colour, float partial_count) {
   float s = float(u.extra.z);
   float lack = (1.0 + float(u.extra.x) / s - have) * s;
   uint want = uint(clamp(ceil(lack), 0.0, float(u.extra.x)));
+  bool partial = partial_count > 0.0;
+  if (partial) want = u.extra.x;
   if (want == 0u) return;
   uint i = atomicAdd(extra_header.count, 1u);
-  extra_entries[i] = uvec2(uint(pix.y) * u.width + uint(pix.x), want);
+  // Half precision holds the history to 1 part in 2000, well under its noise.
+  vec4 h = min(vec4(partial_colour, partial_count), vec4(65504.0));
+  extra_entries[i] = uvec4(uint(pix.y) * u.width + uint(pix.x), want | (partial ? kExtraPartial : 0u),
+                           packHalf2x16(h.rg), packHalf2x16(h.ba));
   atomicAdd(extra_header.demand, want);
   atomicMax(extra_header.groups_x, i / kExtraGroupSize + 1u);
 }
@@ -367,27 +369,27 @@ void accumulate_pixel(ivec2 pix, bool primary) {
   if (u.alpha <= 0.0 && u.camera_still == 0u) a = max(a, u.alpha_floor);
   // With extra samples: where only part of the bilinear footprint matched (a
   // silhouette the camera moves past: the rest of the footprint is newly
-  // revealed), that part's history belongs to a neighbour, often of another
-  // radiance (lit ground beside a shadow). Under kExtraMinCoverage of the
-  // footprint it is rejected, and the pixel takes extra samples instead; above,
-  // it counts only for its part, and takes extra samples for the rest and no
-  // less than its share in the blend (docs/reprojection.md).
+  // revealed), that part's history may belong to a neighbour of another
+  // radiance (lit ground beside a shadow), or to the same surface. The pixel
+  // starts again here, and the extra stage, with its extra samples, keeps the
+  // history only if its colour agrees with them (docs/reprojection.md):
+  // rejecting every partial history (by its coverage alone) cost more error
+  // over the image than it saved at the revealed pixels.
   // Not for a pixel with a specular chain: its taps are tested by the path
   // length through the chain, which varies across a curved mirror's
-  // footprint, so a partial match there is no silhouette (rejecting them made
+  // footprint, so a partial match there is no silhouette (testing them made
   // mirror and glass pixels 7x worse in the report).
   bool extra = kExtra != 0u && kMode == kAccumReproject && u.extra.x > 0u;
-  if (extra && h.valid && h.coverage < 0.999 && chain == 0u) {
-    if (h.coverage < kExtraMinCoverage) {
-      h.valid = false;
-      n = 0.0;
-      mask |= kMaskPartial;
-    } else {
-      n *= h.coverage;
-      a = max(a, 1.0 / (n + 1.0));
-    }
+  vec3 partial_colour = vec3(0.0);
+  float partial_count = 0.0;
+  if (extra && h.valid && h.coverage < 0.999 && chain == 0u && is_finite3(c)) {
+    partial_colour = h.colour;
+    partial_count = n * h.coverage;
+    h.valid = false;
+    n = 0.0;
+    mask |= kMaskPartial;  // extra.comp adds kMaskAccepted if the history is kept
   }
-  if (extra && primary && is_finite3(c)) request_extra(pix, h.valid ? n + 1.0 : 1.0);
+  if (extra && primary && is_finite3(c)) request_extra(pix, h.valid ? n + 1.0 : 1.0, partial_colour, partial_count);
 
   // The colour tests, on frames that reproject (a moving camera; a still
   // camera takes the plain pipeline, so a converged still image is untouched).
@@ -434,8 +436,10 @@ void accumulate_pixel(ivec2 pix, bool primary) {
   imageStore(count_out, pix, vec4(count));
   if (kWriteMask != 0u) imageStore(mask_out, pix, uvec4(mask | (h.valid ? kMaskAccepted : 0u)));
   if (kDebug != 0u) {
-    imageStore(debug_colour, pix, vec4(h.colour, n));
-    imageStore(debug_dist, pix, vec4(h.valid ? h.distance : 0.0));
+    // A partial footprint's history, to be tested by extra.comp, shows as fetched.
+    bool fetched = h.valid || partial_count > 0.0;
+    imageStore(debug_colour, pix, vec4(h.colour, h.valid ? n : partial_count));
+    imageStore(debug_dist, pix, vec4(fetched ? h.distance : 0.0));
     imageStore(debug_pos, pix, h.where);
   }
 }

@@ -137,7 +137,8 @@ AG_CONST kMaskNanReplaced = 16u; // this frame's sample was not finite and was r
 AG_CONST kMaskChain = 32u;       // the pixel shows a specular chain and was reprojected through it
 AG_CONST kMaskChainMismatch = 64u;  // rejected: the history at the old position shows another chain
 AG_CONST kMaskSolveFailed = 128u;   // rejected: the old position through the chain was not found
-AG_CONST kMaskPartial = 256u;       // rejected (with extra samples only): under kExtraMinCoverage of the footprint matched
+AG_CONST kMaskPartial = 256u;       // with extra samples: only part of the footprint matched, and extra.comp tested the
+                                    // history against the fresh samples (rejected unless kMaskAccepted is set too)
 // Bits 16-23: the extra samples the pixel got this frame (extra.comp), at most 255.
 AG_CONST kMaskExtraShift = 16u;
 
@@ -164,10 +165,14 @@ struct ExtraListHeader {
   uint pad0, pad1, pad2;
 };
 AG_CONST kExtraGroupSize = 64u;
+// An entry of the list: x the pixel index, y the samples wanted (bit 31: a
+// partial history to test, kExtraPartial), z and w that history's colour and
+// frames (packHalf2x16: z r g, w b count).
+AG_CONST kExtraPartial = 0x80000000u;
 AG_CONST kExtraSampleBase = 0x80000000u;  // extra sample j of a pixel is sample kExtraSampleBase + j (its own random numbers)
 // Descriptor set 0 of the extra-sample stage; kRtBindingFrame, kRtBindingScene
 // and kRtBindingRayCount as in the raytrace stage.
-AG_CONST kExBindingList = 2;      // storage buffer: ExtraListHeader, then uvec2 entries (pixel index, samples wanted)
+AG_CONST kExBindingList = 2;      // storage buffer: ExtraListHeader, then uvec4 entries (kExtraEntry*)
 AG_CONST kExBindingHistory = 3;   // rgba32f, this frame's history colour (accumulate's output), read and written
 AG_CONST kExBindingCount = 4;     // r32f, this frame's history count, read and written
 AG_CONST kExBindingMask = 6;      // r32ui, the mask: the extra samples in bits kMaskExtraShift.., read and written

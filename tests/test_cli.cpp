@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -474,16 +475,23 @@ TEST_F(Cli, ExtraSamplesGoOnlyToRejectedOrShortHistoryPixels) {
     auto extra = ag::io::read_exr_channel(f, "extra_samples.Y", w, h);
     auto accepted = ag::io::read_exr_channel(f, "mask.Y", w, h);
     auto count = ag::io::read_exr_channel(f, "count.Y", w, h);
-    size_t rejected = 0, rejected_with_all = 0, with_history = 0;
+    auto partial = ag::io::read_exr_channel(f, "partial_footprint.Y", w, h);
+    size_t rejected = 0, rejected_with_all = 0, with_history = 0, partial_kept = 0;
     for (size_t i = 0; i < extra.size(); ++i) {
-      if (accepted[i] < 0.5f) {
+      if (partial[i] > 0.5f && accepted[i] > 0.5f) {
+        // Only part of its footprint matched, and its colour agreed with the
+        // fresh samples (all 8, as it was tested): the history kept, for its part.
+        ++partial_kept;
+        EXPECT_EQ(extra[i], 8.0f) << frame << " pixel " << i;
+        EXPECT_GT(count[i], 9.0f) << frame << " pixel " << i;
+      } else if (accepted[i] < 0.5f) {
         ++rejected;
         rejected_with_all += extra[i] == 8.0f;
         EXPECT_NEAR(count[i], 9.0f, 1e-4f) << "a rejected pixel: its sample and 8 more, " << frame << " " << i;
       } else if (extra[i] > 0.0f) {
         ++with_history;
-        // The history it had (count before this frame's blend and extras, scaled by the
-        // part of its footprint that matched) was under 8 frames; it is topped up to at
+        // The history it had (count before this frame's blend and extras) was
+        // under 8 frames; it is topped up to at
         // least 1 + 8 frames' worth, by less than one sample more.
         EXPECT_LT(count[i] - extra[i] - 1.0f, 8.0f) << frame << " pixel " << i;
         EXPECT_GE(count[i], 9.0f - 1e-4f) << frame << " pixel " << i;
@@ -492,19 +500,23 @@ TEST_F(Cli, ExtraSamplesGoOnlyToRejectedOrShortHistoryPixels) {
     }
     EXPECT_GT(rejected, 20u) << frame << ": the truck reveals pixels";
     EXPECT_EQ(rejected_with_all, rejected) << frame;
-    // Some were rejected because only part of their footprint matched (reason 6),
-    // never a mirror or glass pixel (its taps are tested through its chain).
+    // Some partial footprints were rejected because their colour disagreed
+    // with the fresh samples (reason 6), some kept; never a mirror or glass
+    // pixel's (its taps are tested through its chain).
     auto reason = ag::io::read_exr_channel(f, "reject_reason.Y", w, h);
     auto chain = ag::io::read_exr_channel(f, "chain.Y", w, h);
     EXPECT_GT(std::count(reason.begin(), reason.end(), 6.0f), 0) << frame;
+    EXPECT_GT(partial_kept, 0u) << frame;
     size_t chain_partial = 0, chained = 0;
     for (size_t i = 0; i < reason.size(); ++i) {
       chained += chain[i] > 0.0f;
-      chain_partial += chain[i] > 0.0f && reason[i] == 6.0f;
+      chain_partial += chain[i] > 0.0f && partial[i] > 0.5f;
+      if (reason[i] == 6.0f) EXPECT_GT(partial[i], 0.5f) << frame << " pixel " << i;
     }
     EXPECT_GT(chained, 100u) << frame;
     EXPECT_EQ(chain_partial, 0u) << frame;
-    std::printf("%s: %zu rejected, %zu topped-up pixels with history\n", frame, rejected, with_history);
+    std::printf("%s: %zu rejected, %zu topped-up pixels with history, %zu partial histories kept\n", frame, rejected,
+                with_history, partial_kept);
   }
   EXPECT_EQ(r.err, "");
 }
@@ -550,11 +562,11 @@ TEST_F(Cli, ExtraSamplesAreDeterministic) {
   }
 }
 
-// Without extra samples the footprint rule is not compiled in: the paper's
-// reprojection (and the chain's) decide alone, as before.
+// Without extra samples (--extra-spp 0) the footprint test is not compiled
+// in: the paper's reprojection (and the chain's) decide alone, as before.
 TEST_F(Cli, NoPartialFootprintRejectionWithoutExtraSamples) {
   Result r = run("dump " AFTERGLOW_SOURCE_DIR "/scenes/paper.json --size 96x54 --frames 12 --camera-path truck:0.08 "
-                 "--out " + path("dump"));
+                 "--extra-spp 0 --out " + path("dump"));
   ASSERT_EQ(r.code, 0) << r.err;
   uint32_t w = 0, h = 0;
   auto reason = ag::io::read_exr_channel(path("dump/frame_0012.exr"), "reject_reason.Y", w, h);
@@ -568,4 +580,32 @@ TEST_F(Cli, BadExtraSampleFlags) {
   std::string scene = write("scene.json", kScene);
   expect_bad_input("render " + scene + " --frames 2 --extra-spp 256 --out " + path("o.exr"), {"--extra-spp"});
   expect_bad_input("render " + scene + " --frames 2 --extra-budget -1 --out " + path("o.exr"), {"--extra-budget"});
+  expect_bad_input("render " + scene + " --frames 2 --extra-agree 0.5 --out " + path("o.exr"), {"--extra-agree"});
+}
+
+// A partial footprint's history is kept exactly when its luma agrees with the
+// fresh samples' within --extra-agree: at 1 (equal only) none is kept, with a
+// factor no luma reaches every one is.
+TEST_F(Cli, PartialFootprintKeptOnlyWhenItsColourAgrees) {
+  std::map<std::string, std::pair<size_t, size_t>> kept_rejected;
+  for (const char* agree : {"1", "1e30"}) {
+    Result r = run("dump " AFTERGLOW_SOURCE_DIR "/scenes/paper.json --size 96x54 --frames 12 --camera-path truck:0.08 "
+                   "--extra-agree " + std::string(agree) + " --out " + path(std::string("dump") + agree));
+    ASSERT_EQ(r.code, 0) << r.err;
+    uint32_t w = 0, h = 0;
+    std::string f = path(std::string("dump") + agree + "/frame_0012.exr");
+    auto partial = ag::io::read_exr_channel(f, "partial_footprint.Y", w, h);
+    auto accepted = ag::io::read_exr_channel(f, "mask.Y", w, h);
+    auto reason = ag::io::read_exr_channel(f, "reject_reason.Y", w, h);
+    auto& [kept, rejected] = kept_rejected[agree];
+    for (size_t i = 0; i < partial.size(); ++i) {
+      if (partial[i] < 0.5f) continue;
+      kept += accepted[i] > 0.5f;
+      rejected += reason[i] == 6.0f;
+    }
+  }
+  EXPECT_EQ(kept_rejected["1"].first, 0u);
+  EXPECT_GT(kept_rejected["1"].second, 20u);
+  EXPECT_EQ(kept_rejected["1e30"].second, 0u);
+  EXPECT_EQ(kept_rejected["1e30"].first, kept_rejected["1"].second) << "the same partial footprints, all kept";
 }

@@ -456,12 +456,22 @@ TEST(Stability, PanFarFromTheOriginKeepsHistory) {
 
 TEST(Stability, HalfTurnInOneFrameRejectsEverythingAndStaysFinite) {
   Scene scene = parse_scene(paper_scaled(1.0), "paper.json");
-  RenderSettings s = small(48, 27, 1, 8, gpu::kAccumReproject, 0.1f);
-  render_sequence(scene, s, parse_camera_path("pan:180"), 3, {1, 2}, [&](uint32_t, const FrameImages& img) {
-    EXPECT_TRUE(all_finite(img.colour));
-    for (uint32_t m : img.mask) EXPECT_FALSE(m & gpu::kMaskAccepted);
-    EXPECT_EQ(img.colour, img.raw);
-  });
+  for (uint32_t extra : {0u, 4u}) {
+    RenderSettings s = small(48, 27, 1, 8, gpu::kAccumReproject, 0.1f);
+    s.extra_spp = extra;
+    s.extra_budget = 1000.0f;
+    render_sequence(scene, s, parse_camera_path("pan:180"), 3, {1, 2}, [&](uint32_t, const FrameImages& img) {
+      EXPECT_TRUE(all_finite(img.colour));
+      for (uint32_t m : img.mask) {
+        EXPECT_FALSE(m & gpu::kMaskAccepted);
+        // With extra samples, every pixel (all rejected) gets all of them.
+        EXPECT_EQ(m >> gpu::kMaskExtraShift, extra);
+      }
+      // Without, the history is the frame's own samples.
+      if (extra == 0) EXPECT_EQ(img.colour, img.raw);
+      for (float c : img.count) EXPECT_FLOAT_EQ(c, 1.0f + float(extra) / float(s.spp));
+    });
+  }
 }
 
 TEST(Stability, NoMotionReprojectGivesExactlyPlain) {

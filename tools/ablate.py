@@ -66,12 +66,9 @@ ABLATIONS = {
         "accumulate.comp", "  vec4 raw = raw_colour[pix.y * u.width + pix.x];",
         "  vec4 raw = vec4(0.5, 0.5, 0.5, 3.0 + float(pix.x) * 1e-3);",
         "the raw colour's buffer read"),
-    "extra-coverage-0.5": (
-        "accumulate.comp", "const float kExtraMinCoverage = 0.9;", "const float kExtraMinCoverage = 0.5;",
-        "not taken out: with extra samples, reject a history under 50 % of its footprint matched (not 90 %)"),
-    "extra-coverage-1.0": (
-        "accumulate.comp", "const float kExtraMinCoverage = 0.9;", "const float kExtraMinCoverage = 1.0;",
-        "not taken out: with extra samples, reject every partly matched history"),
+    "extra-partial-full-count": (
+        "accumulate.comp", "    partial_count = n * h.coverage;", "    partial_count = n;",
+        "not taken out: a partial footprint's history, when kept, counts for all its frames (not for its matched part)"),
     "tonemap-no-store": (
         "tonemap.comp", "  imageStore(out_ldr, pix, vec4(srgb_encode(c), 1.0));",
         "  vec3 o = srgb_encode(c);\n  if (o.r < -1.0) imageStore(out_ldr, pix, vec4(o, 1.0));",

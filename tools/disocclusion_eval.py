@@ -13,10 +13,15 @@ decide). Prints, per path and variant: the mean error at the pixels revealed in
 frames FROM..FROM+4, in the frame they appear (and its ratio to no
 accumulation); the age (1: the frame they appear) at which those pixels are within 2x of the
 converged error (that of the pixels with at least 10 frames of history, same
-frames, same variant); and the raytrace work (rays counted, extra stage
+frames, same variant); the whole image's relMSE (unclipped, as in the report)
+over frames FROM..end; and the raytrace work (rays counted, extra stage
 included) against no accumulation.
 
-    python3 tools/disocclusion_eval.py --paths truck:0.05 --extra-spp 4,8
+    python3 tools/disocclusion_eval.py --paths truck:0.05 --extra-spp 4,8 --seeds 4
+
+With --seeds N every sequence is rendered with seeds 1..N and the errors are
+averaged: the unclipped error over the image swings with the seed (a caustic
+firefly or two) by as much as the variants differ.
 """
 import argparse
 import json
@@ -60,13 +65,13 @@ def clipped_error(rgb, ref):
     return np.minimum(1.0, ((rgb - ref) ** 2 / (ref * ref + 0.01)).mean(-1))
 
 
-def run_sequence(engine, scene_path, path, frames, size, args):
+def run_sequence(engine, scene_path, path, frames, size, args, seed=1):
     out = os.path.join(engine.work, "seq")
     os.makedirs(out, exist_ok=True)
     for f in os.listdir(out):
         os.remove(os.path.join(out, f))
     engine.run(["render", scene_path, "--camera-path", path, "--frames", str(frames), "--size", size, "--spp", "1",
-                "--seed", "1", "--layers", "--out", os.path.join(out, "f_%04d.exr")] + args)
+                "--seed", str(seed), "--layers", "--out", os.path.join(out, "f_%04d.exr")] + args)
     return [report.read_exr(os.path.join(out, "f_%04d.exr" % i)) for i in range(frames)]
 
 
@@ -97,6 +102,9 @@ def main():
     ap.add_argument("--extra-budget", default="0.15")
     ap.add_argument("--alpha", default="0.1")
     ap.add_argument("--ref-spp", type=int, default=4096)
+    ap.add_argument("--seeds", type=int, default=1,
+                    help="render every sequence with seeds 1..N and average the errors (an unclipped error over the "
+                         "image swings with the seed by as much as the variants differ)")
     ap.add_argument("--cache", default=os.path.join(report.ROOT, "out", "reference-cache"))
     ap.add_argument("--args", default="", help="more render arguments for the reprojecting variants, e.g. "
                     "\"--reproject chain+nclip\"")
@@ -115,16 +123,18 @@ def main():
     engine = report.Engine(a.bin, a.cache, tempfile.mkdtemp(prefix="afterglow-disocclusion-"))
     more = a.args.split()
     label = "reproject" + (" " + a.args if a.args else "")
-    variants = [("none", ["--accumulate", "none"]), (label, ["--accumulate", "reproject", "--alpha", a.alpha] + more)]
+    variants = [("none", ["--accumulate", "none"]),
+                (label, ["--accumulate", "reproject", "--alpha", a.alpha, "--extra-spp", "0"] + more)]
     for n in a.extra_spp.split(","):
         variants.append(("%s, --extra-spp %s" % (label, n), ["--accumulate", "reproject", "--alpha", a.alpha,
                                                              "--extra-spp", n, "--extra-budget", a.extra_budget] + more))
     print("scene %s, %s, 1 spp, alpha %s, pixels revealed in frames %d-%d followed for %d frames, references %d spp, "
-          "extra budget %s of the frame's samples\n" % (a.scene, a.size, a.alpha, a.from_frame, a.from_frame + 4, TRACK,
-                                                       a.ref_spp, a.extra_budget))
+          "extra budget %s of the frame's samples, %d seed(s); whole image: relMSE (unclipped) over frames %d-%d\n" % (
+              a.scene, a.size, a.alpha, a.from_frame, a.from_frame + 4, TRACK, a.ref_spp, a.extra_budget, a.seeds,
+              a.from_frame, frames - 1))
     print("| path | variant | revealed px / frame | error when revealed | / none | frames to 2x converged "
-          "| converged error | rays / none |")
-    print("|---|---|---:|---:|---:|---:|---:|---:|")
+          "| converged error | whole image | rays / none |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
     for path in a.paths.split(","):
         poses = [report.path_pose(base, path, i) for i in range(frames)]
         first = range(a.from_frame, a.from_frame + 5)
@@ -133,8 +143,13 @@ def main():
         masks = {i: revealed_mask(scene, poses[i], poses[i - 1], w, h) for i in first}
         none_err = none_rays = none_px = None
         for name, args in variants:
-            images = run_sequence(engine, scene_path, path, frames, a.size, args)
-            err = {i: clipped_error(images[i][0], refs[i]) for i in range(a.from_frame, frames)}
+            err = {i: 0.0 for i in range(a.from_frame, frames)}
+            whole = 0.0
+            for seed in range(a.seeds, 0, -1):  # seed 1 last: its images give the masks below
+                images = run_sequence(engine, scene_path, path, frames, a.size, args, seed)
+                for i in err:
+                    err[i] = err[i] + clipped_error(images[i][0], refs[i]) / a.seeds
+                    whole += report.metrics(images[i][0], refs[i], None)[0] / (a.seeds * len(err))
             none_px = none_px if none_px is not None else err
             if a.per_frame and name != "none":
                 for i in first:
@@ -156,9 +171,9 @@ def main():
             rays = rays_per_frame(a.bin, scene_path, path, frames, a.size, args)
             none_err = none_err if none_err is not None else at_reveal
             none_rays = none_rays if none_rays is not None else rays
-            print("| %s | %s | %.0f | %.4f | %.2fx | %s | %.4f | %.2fx |" % (
+            print("| %s | %s | %.0f | %.4f | %.2fx | %s | %.4f | %.4f | %.2fx |" % (
                 path, name, np.mean([masks[i].sum() for i in first]), at_reveal, at_reveal / none_err, within_text,
-                converged, rays / none_rays), flush=True)
+                converged, whole, rays / none_rays), flush=True)
 
 
 if __name__ == "__main__":

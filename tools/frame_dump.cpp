@@ -9,13 +9,14 @@ namespace ag::cli {
 
 void write_frame_dump(const std::string& path, const FrameImages& img) {
   const size_t n = size_t(img.width) * img.height;
-  std::vector<float> mask(n, 0.0f), nan_replaced(n, 0.0f), ldr(3 * n);
+  std::vector<float> mask(n, 0.0f), nan_replaced(n, 0.0f), partial(n, 0.0f), ldr(3 * n);
   for (size_t i = 0; i < img.mask.size(); ++i) {
     mask[i] = (img.mask[i] & gpu::kMaskAccepted) ? 1.0f : 0.0f;
     nan_replaced[i] = (img.mask[i] & gpu::kMaskNanReplaced) ? 1.0f : 0.0f;
+    partial[i] = (img.mask[i] & gpu::kMaskPartial) ? 1.0f : 0.0f;
   }
   // 0 accepted, 1 off screen, 2 distance, 3 reset, 4 another chain, 5 chain solve failed,
-  // 6 only part of the footprint matched (with extra samples)
+  // 6 only part of the footprint matched and its colour disagreed with the extra samples
   std::vector<float> reason(n, 0.0f), chain(n, 0.0f), extra(n, 0.0f);
   for (size_t i = 0; i < img.mask.size(); ++i) {
     uint32_t m = img.mask[i];
@@ -24,6 +25,7 @@ void write_frame_dump(const std::string& path, const FrameImages& img) {
                 : (m & gpu::kMaskReset)         ? 3.0f
                 : (m & gpu::kMaskChainMismatch) ? 4.0f
                 : (m & gpu::kMaskSolveFailed)   ? 5.0f
+                : (m & gpu::kMaskAccepted)      ? 0.0f
                 : (m & gpu::kMaskPartial)       ? 6.0f
                                                 : 0.0f;
     chain[i] = (m & gpu::kMaskChain) ? 1.0f : 0.0f;
@@ -51,6 +53,7 @@ void write_frame_dump(const std::string& path, const FrameImages& img) {
       {"reject_reason", {"Y"}, reason.data(), 1},
       {"chain", {"Y"}, chain.data(), 1},
       {"extra_samples", {"Y"}, extra.data(), 1},
+      {"partial_footprint", {"Y"}, partial.data(), 1},
       {"reprojected_offset", {"X", "Y"}, moved.data(), 2},
       {"chain_solver", {"iterations", "residual"}, solver.data(), 2},
       {"nan_replaced", {"Y"}, nan_replaced.data(), 1},

@@ -35,9 +35,12 @@ void add_render_flags(CLI::App* cmd, RenderFlags& f) {
   cmd->add_option("--clamp-k", f.clamp_k, "+clamp: a new sample's luma at most k times the short history's (default 8)");
   cmd->add_option("--extra-spp", f.extra_spp,
                   "while the camera moves, pixels that lost their history (or have little) get up to this many extra "
-                  "samples in the same frame (default 0: none; docs/reprojection.md)");
+                  "samples in the same frame (default 4; 0: none; docs/reprojection.md)");
   cmd->add_option("--extra-budget", f.extra_budget,
                   "the extra samples of a frame in all, as a fraction of its own samples (default 0.15)");
+  cmd->add_option("--extra-agree", f.extra_agree,
+                  "with extra samples: a history of which only part of the footprint matched is kept when its luma "
+                  "and the fresh samples' agree within this factor (default 1.5)");
   cmd->add_option("--samples-per-pass", f.samples_per_pass,
                   "raytrace samples per dispatch (default 0: automatic, at most 32768 loop iterations per pixel)");
   cmd->add_option("--tile-order", f.tile_order,
@@ -166,6 +169,8 @@ Job make_job(const RenderFlags& f) {
     throw InputError("--extra-budget: must be a number >= 0");
   s.extra_spp = f.extra_spp;
   s.extra_budget = f.extra_budget;
+  if (!(f.extra_agree >= 1.0f) || !std::isfinite(f.extra_agree)) throw InputError("--extra-agree: must be a number >= 1");
+  s.extra_agree = f.extra_agree;
   if (f.tile_order != "spread" && f.tile_order != "linear")
     throw InputError("--tile-order: expected spread or linear, got \"" + f.tile_order + "\"");
   s.spread_rows = f.tile_order == "spread";

@@ -242,10 +242,10 @@ class Engine:
         if mode == "reproject":
             # A "+extraN" part of the variant is --extra-spp N (docs/reprojection.md), the rest --reproject.
             parts = reproject.split("+")
+            # Without it, none (--extra-spp 0), so that "chain" is the chain alone.
             extra = [x for x in parts if x.startswith("extra")]
             args += ["--reproject", "+".join(x for x in parts if not x.startswith("extra"))]
-            for x in extra:
-                args += ["--extra-spp", x[len("extra"):]]
+            args += ["--extra-spp", extra[-1][len("extra"):] if extra else "0"]
         t0 = time.time()
         self.run(args)
         wall = time.time() - t0

@@ -59,6 +59,9 @@ def main():
             mode = v if v in ("none", "plain") else "reproject"
             # "reproject": the binary's default variant (no --reproject flag)
             extra = a.extra.split() + ([] if v in ("none", "plain", "reproject") else ["--reproject", v])
+            # The variants alone: no extra samples unless --extra asks for them.
+            if mode == "reproject" and "--extra-spp" not in extra:
+                extra += ["--extra-spp", "0"]
             engine_args = extra
             images = sequence(engine, scene_path, path, a.frames, a.size, mode, a.alpha, engine_args)
             err = np.zeros(3)

@@ -162,7 +162,7 @@ void Renderer::create_size_dependent() {
   // A 1-entry stand-in keeps the descriptors valid without extra samples.
   const bool extra = acc && settings_.accumulate == gpu::kAccumReproject && settings_.extra_spp > 0;
   extra_list_ = vk::create_device_buffer(
-      ctx_, sizeof(gpu::ExtraListHeader) + (extra ? n : 1) * 2 * sizeof(uint32_t),
+      ctx_, sizeof(gpu::ExtraListHeader) + (extra ? n : 1) * 4 * sizeof(uint32_t),
       VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT);
 
   std::vector<VkBuffer> uniform_buffers;
@@ -442,7 +442,7 @@ void Renderer::submit_frame(const CameraPose& pose, uint32_t frame_index, bool r
   u.colour_test = glm::vec4(settings_.clip_gamma, settings_.clamp_k, settings_.fast_alpha, settings_.fast_trusted);
   const double frame_samples = double(settings_.width) * settings_.height * settings_.spp;
   u.extra = glm::uvec4(settings_.extra_spp, uint32_t(std::min(4e9, settings_.extra_budget * frame_samples)),
-                       settings_.spp, 0u);
+                       settings_.spp, glm::floatBitsToUint(settings_.extra_agree));
   const uint32_t prev_frame = previous_frame_.value_or(frame_index);
   u.jitter = glm::vec4(frame_jitter(settings_.seed, frame_index), frame_jitter(settings_.seed, prev_frame));
   std::memcpy(slot.uniforms.mapped, &u, sizeof(u));

@@ -35,8 +35,11 @@ struct RenderSettings {
   // Extra samples (extra.comp) for pixels that lose their history, or have
   // little, while the camera moves: at most extra_spp a pixel a frame, and in
   // all at most extra_budget times the frame's own samples. 0: none.
-  uint32_t extra_spp = 0;
+  uint32_t extra_spp = 4;
   float extra_budget = 0.15f;
+  // A history of which only part of the footprint matched is kept when its
+  // luma and that of the pixel's fresh samples agree within this factor.
+  float extra_agree = 1.5f;
 };
 
 // In the order of their indices, not of the frame (extra runs between accumulate and tonemap).
