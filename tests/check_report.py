@@ -22,7 +22,7 @@ def check(cond, what):
 
 
 def series(path, spp, mode, variant=None):
-    variant = variant or ("chain" if mode == "reproject" else "-")
+    variant = variant or ("chain+extra4" if mode == "reproject" else "-")  # the default
     return [r for r in rows if r["path"] == path and int(r["spp"]) == spp and r["accumulate"] == mode
             and r["reproject"] == variant]
 
@@ -32,7 +32,8 @@ def mean(rs, key):
     return sum(v) / len(v)
 
 
-# The grid (2 paths x 2 spp x 2 modes), and on the moving path plain accumulation and the paper's reprojection.
+# The grid (2 paths x 2 spp x 2 modes), and on the moving path plain accumulation, the paper's reprojection
+# and the chain without extra samples.
 check(len(rows) == (2 * 2 * 2 + 3) * 8, "one row per scene path, spp, mode, variant and frame: %d" % len(rows))
 for r in rows:
     check(math.isfinite(float(r["relmse"])) and float(r["relmse"]) >= 0, "finite relMSE: %s" % r)

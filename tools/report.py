@@ -38,6 +38,8 @@ except ImportError:  # optional
     flip = None
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+# The binary's default reprojection: through specular chains, with extra samples for lost history.
+DEFAULT_VARIANT = "chain+extra4"
 
 # ----------------------------------------------------------------------------
 # Camera and scene, as the engine defines them (engine/camera/*.cpp).
@@ -228,7 +230,7 @@ class Engine:
         self.references_rendered += 1
         return read_exr(path)[0]
 
-    def sequence(self, scene_path, path, frames, size, spp, mode, alpha, seed, lights="on", reproject="chain"):
+    def sequence(self, scene_path, path, frames, size, spp, mode, alpha, seed, lights="on", reproject=DEFAULT_VARIANT):
         out = os.path.join(self.work, "seq")
         os.makedirs(out, exist_ok=True)
         for f in os.listdir(out):
@@ -280,7 +282,7 @@ def run_report(a):
         # The main grid on every path, then the reprojection variants on the moving paths.
         jobs = {}
         for path in a.paths:
-            jobs[path] = [(l, s, m, al, "chain" if m == "reproject" else "-") for l in a.lights for s in a.spp
+            jobs[path] = [(l, s, m, al, DEFAULT_VARIANT if m == "reproject" else "-") for l in a.lights for s in a.spp
                           for m in a.modes for al in (a.alphas if m != "none" else ["-"])]
         for path in a.variant_paths:
             have = set(jobs.get(path, []))
@@ -478,9 +480,10 @@ def variant_answers(a, summary, scene, L, answers):
         return
     L.append("\n### %s: reprojection variants\n" % scene)
     L.append("1 spp, light sampling on. `paper`: the paper's reprojection by the first hit; `chain`: mirror and glass "
-             "pixels reprojected through their specular chain (the default); `+clip`: the history clipped to a short "
+             "pixels reprojected through their specular chain; `+clip`: the history clipped to a short "
              "history's box; `+clamp`: the firefly clamp; `+extra4`: up to 4 extra samples in the frame for pixels "
-             "that lose their history or have little (`--extra-spp 4`, docs/reprojection.md). GPU ms include the "
+             "that lose their history or have little (`--extra-spp 4`, docs/reprojection.md); `chain+extra4` is the "
+             "default, and the reproject rows of the tables above. GPU ms include the "
              "extra stage. Ratios are to no accumulation on the same path and pixels.\n")
     L.append("| path | accumulate | alpha | GPU ms/frame | relMSE | mirror + glass | diffuse | whole / none | "
              "mirror + glass / none | diffuse / none |")
@@ -552,7 +555,7 @@ def write_markdown(a, summary, recovery, device, total, engine, figures):
         kw.setdefault("light_sampling", "off" if "off" in a.lights else a.lights[0])
         # Reprojection means the default variant unless one is asked for.
         if kw.get("accumulate") == "reproject":
-            kw.setdefault("reproject", "chain")
+            kw.setdefault("reproject", DEFAULT_VARIANT)
         for s in summary:
             if all(s[k] == v for k, v in kw.items()):
                 return s
@@ -584,7 +587,7 @@ def write_markdown(a, summary, recovery, device, total, engine, figures):
                      "relMSE diffuse | relMSE specular/refractive | relMSE rejected | rejected % |")
             L.append("|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
             for s in summary:
-                if s["scene"] == scene and s["path"] == path and s.get("reproject", "-") in ("-", "chain"):
+                if s["scene"] == scene and s["path"] == path and s.get("reproject", "-") in ("-", DEFAULT_VARIANT):
                     L.append("| %s | %d | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
                         s["light_sampling"], s["spp"], s["accumulate"], s["alpha"], fmt(s["ms"]), fmt(s["relmse"]),
                         fmt(s["psnr"]),
