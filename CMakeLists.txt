@@ -72,6 +72,7 @@ add_library(afterglow_engine STATIC
   engine/vk/timer.cpp
   engine/vk/oneshot.cpp
   engine/scene/loader.cpp
+  engine/scene/bvh.cpp
   engine/scene/features.cpp
   engine/camera/camera.cpp
   engine/camera/camera_path.cpp
@@ -79,6 +80,7 @@ add_library(afterglow_engine STATIC
   engine/render/accumulate_stage.cpp
   engine/render/tonemap_stage.cpp
   engine/render/extra_stage.cpp
+  engine/render/scene_buffers.cpp
   engine/render/renderer.cpp
   engine/io/atomic_file.cpp
   engine/io/image_io.cpp

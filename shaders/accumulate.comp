@@ -22,6 +22,8 @@ layout(constant_id = kSpecAccumMask) const uint kWriteMask = 1;
 layout(constant_id = kSpecAccumChain) const uint kChain = 0;
 layout(constant_id = kSpecAccumColour) const uint kColour = 0;
 layout(constant_id = kSpecAccumExtra) const uint kExtra = 0;
+layout(constant_id = kSpecAccumLargeScene) const uint kLarge = 0;
+const bool kLargeScene = kLarge != 0u;  // the scene in storage buffers (scene_access.glsl)
 bool colour_test(uint bit) { return (kColour & bit) != 0u; }
 bool fast_history() { return (kColour & (kReprojClip | kReprojClamp)) != 0u; }
 
@@ -50,6 +52,7 @@ layout(std430, binding = kAcBindingExtraList) buffer ExtraBlock {
 #include "random.glsl"
 #include "intersect.glsl"
 #include "scatter.glsl"
+#include "scene_access.glsl"
 #include "chain.glsl"
 
 // Bit tests, not isnan/isinf: those may be folded away by compilers that

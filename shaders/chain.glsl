@@ -52,8 +52,8 @@ bool follow_chain(uint chain, inout vec3 o, inout vec3 d, out float len) {
       p = o + t * d;
       scale = max(abs(nd.w), max(max(abs(p.x), abs(p.y)), abs(p.z)));
     } else {
-      vec4 cr = scene.spheres[obj - 1u].center_radius;
-      material = scene.spheres[obj - 1u].material;
+      vec4 cr = sphere_geometry(obj - 1u);
+      material = sphere_material(obj - 1u);
       t = intersect_sphere(o, d, cr.xyz, cr.w, 0.0, kInfinity);
       n = normalize(o + t * d - cr.xyz);
       p = cr.xyz + n * cr.w;
@@ -68,7 +68,7 @@ bool follow_chain(uint chain, inout vec3 o, inout vec3 d, out float len) {
       next = reflect(d, nf);
     } else {
       float F;
-      if (!chain_refract(d, nf, entering, scene.materials[material].ior, next, F)) return false;
+      if (!chain_refract(d, nf, entering, material_at(material).ior, next, F)) return false;
     }
     // The spawn offset of raytrace.comp's spawn_origin.
     float eps = 2e-6 * max(scale, 1e-30);

@@ -38,7 +38,7 @@ void trace_chain(vec3 d, Hit h, bool hit, out vec4 target, out uint chain) {
       return;
     }
     len += h.t;
-    Material m = scene.materials[h.material];
+    Material m = material_at(h.material);
     uint kind = specular_kind(m);
     if (kind == 0u || v == kChainVertices) {
       if (kind != 0u) chain |= kChainTooLong;

@@ -91,6 +91,19 @@ AG_CONST kMaxPlanes = 16;
 AG_CONST kMaxMaterials = 64;
 AG_CONST kMaxLights = 16;
 
+// A large scene (kFeatureBvh): the bindings every stage that reads the scene
+// (raytrace, extra, accumulate) has, at the same numbers; tiny stand-ins for
+// a small scene, which reads the uniform block instead.
+AG_CONST kSceneBindingSpheres = 24;    // storage buffer of Sphere, in BVH leaf order
+AG_CONST kSceneBindingMaterials = 25;  // storage buffer of Material
+AG_CONST kSceneBindingLights = 26;     // storage buffer of Light
+AG_CONST kSceneBindingBvh = 27;        // storage buffer of BvhNode, the root first
+// The BVH: a node's two children are side by side; a leaf holds at most
+// kBvhLeafSize spheres; the traversal's stack holds kBvhMaxDepth nodes, and
+// the builder never goes deeper.
+AG_CONST kBvhLeafSize = 4;
+AG_CONST kBvhMaxDepth = 40;
+
 // Descriptor set 0 of the reprojection-accumulate stage.
 AG_CONST kAcBindingFrame = 0;        // uniform FrameUniforms
 AG_CONST kAcBindingColour = 1;       // storage buffer, this frame's raw colour and first-hit distance (kRtBindingColour), read
@@ -179,6 +192,7 @@ AG_CONST kExBindingMask = 6;      // r32ui, the mask: the extra samples in bits 
 // Accumulate's binding of the list, and its switch.
 AG_CONST kAcBindingExtraList = 17;   // storage buffer, the extra-sample list (kSpecAccumExtra), appended to
 AG_CONST kSpecAccumExtra = 5;        // 1: append pixels that lost or lack history to the extra-sample list
+AG_CONST kSpecAccumLargeScene = 6;   // 1: the scene in storage buffers (kFeatureBvh), for the chain solve
 
 // Descriptor set 0 of the tonemap stage.
 AG_CONST kTmBindingFrame = 0;     // uniform FrameUniforms
@@ -222,6 +236,10 @@ AG_CONST kFeatureChain = 1024u;
 // A measurement switch: raytrace counts the rays it casts (kRtBindingRayCount),
 // for segments per second against the FMA ceiling. Never in a timed frame.
 AG_CONST kFeatureCountRays = 2048u;
+// The scene's layout, not a feature: spheres, materials and lights in storage
+// buffers (kSceneBinding*) and the spheres in a BVH, for scenes past the
+// uniform block's maxima or past the measured switch point (RenderSettings::bvh).
+AG_CONST kFeatureBvh = 4096u;
 
 // Material flags (Material.flags).
 AG_CONST kMatChecker = 1u;   // diffuse albedo is a 3D checkerboard of albedo / albedo2
@@ -263,6 +281,13 @@ struct Light {
   vec4 radiance_prob;  // rgb emitted radiance, a = probability of choosing it (by power)
   uint material;       // its emissive material: a shadow ray reaching it hits this material
   uint pad0, pad1, pad2;
+};
+
+// lo.w: the first child (interior node) or the first sphere (leaf); hi.w: the
+// leaf's sphere count, 0 for an interior node; both uint bits in a float.
+struct BvhNode {
+  vec4 lo;  // xyz the box's minimum corner
+  vec4 hi;  // xyz its maximum
 };
 
 struct SceneUniforms {
@@ -318,6 +343,7 @@ struct FrameUniforms {
 static_assert(sizeof(RaytracePass) == 16);
 static_assert(sizeof(ExtraListHeader) == 32);
 static_assert(sizeof(Sphere) == 32);
+static_assert(sizeof(BvhNode) == 32);
 static_assert(sizeof(Plane) == 32);
 static_assert(sizeof(Material) == 96);
 static_assert(sizeof(FrameUniforms) == 128 + 16 * 16);

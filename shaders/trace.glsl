@@ -23,6 +23,8 @@ void count_ray(uint kind) {
   if (has(kFeatureCountRays)) rays[kind] += 1u;
 }
 
+const bool kLargeScene = (kFeatures & kFeatureBvh) != 0u;
+#include "scene_access.glsl"
 #include "chain.glsl"
 
 struct Hit {
@@ -34,6 +36,77 @@ struct Hit {
   uint object;   // sphere i: i + 1, plane j: kChainPlane + j (shared.h kChain*)
 };
 
+// The entry distance of the ray into a node's box (slabs), or kInfinity when
+// it misses or enters past t_max.
+float intersect_box(BvhNode n, vec3 o, vec3 inv_d, float t_max) {
+  vec3 t0 = (n.lo.xyz - o) * inv_d, t1 = (n.hi.xyz - o) * inv_d;
+  vec3 tn = min(t0, t1), tf = max(t0, t1);
+  float enter = max(max(tn.x, tn.y), max(tn.z, 0.0));
+  float exit = min(min(tf.x, tf.y), min(tf.z, t_max));
+  return enter <= exit ? enter : kInfinity;
+}
+
+// The nearest sphere through the BVH (a large scene): children are tested
+// from their parent, the nearer visited first and the other pushed with its
+// entry distance, skipped when popped behind the nearest hit so far. The same
+// traversal on the CPU is engine/scene/bvh.cpp's, which the tests compare with
+// brute force.
+void closest_sphere_bvh(vec3 o, vec3 d, inout float best_t, inout vec4 best_cr, inout uint best_material,
+                        inout uint best_object) {
+  vec3 inv_d = 1.0 / d;
+  uint stack[kBvhMaxDepth];
+  float stack_t[kBvhMaxDepth];
+  uint sp = 0u;
+  uint idx = 0u;
+  if (intersect_box(bvh_nodes[0], o, inv_d, best_t) == kInfinity) return;
+  while (true) {
+    BvhNode n = bvh_nodes[idx];
+    uint first = floatBitsToUint(n.lo.w), count = floatBitsToUint(n.hi.w);
+    if (count > 0u) {
+      for (uint k = first; k < first + count; ++k) {
+        vec4 cr = scene_spheres[k].center_radius;
+        float t = intersect_sphere(o, d, cr.xyz, cr.w, 0.0, best_t);
+        if (t < best_t) {
+          best_t = t;
+          best_cr = cr;
+          best_material = scene_spheres[k].material;
+          best_object = k + 1u;
+        }
+      }
+    } else {
+      float ta = intersect_box(bvh_nodes[first], o, inv_d, best_t);
+      float tb = intersect_box(bvh_nodes[first + 1u], o, inv_d, best_t);
+      uint a = first, b = first + 1u;
+      if (tb < ta) {
+        float tt = ta;
+        ta = tb;
+        tb = tt;
+        a = first + 1u;
+        b = first;
+      }
+      if (ta != kInfinity) {
+        if (tb != kInfinity) {
+          stack[sp] = b;
+          stack_t[sp] = tb;
+          ++sp;
+        }
+        idx = a;
+        continue;
+      }
+    }
+    bool found = false;
+    while (sp > 0u) {
+      --sp;
+      if (stack_t[sp] < best_t) {
+        idx = stack[sp];
+        found = true;
+        break;
+      }
+    }
+    if (!found) break;
+  }
+}
+
 // Nearest hit along the ray; false for the sky. The winning object's data is
 // carried out of the loop in registers: reading it afterwards by the (per-lane
 // different) index would make llvmpipe gather it lane by lane.
@@ -43,15 +116,19 @@ bool closest_hit(vec3 o, vec3 d, out Hit h) {
   uint best_material = 0u;
   uint best_object = 0u;
   bool plane = false;
-  for (uint i = 0u; i < kSphereCount; ++i) {
-    vec4 cr = scene.spheres[i].center_radius;
-    uint material = scene.spheres[i].material;
-    float t = intersect_sphere(o, d, cr.xyz, cr.w, 0.0, h.t);
-    if (t < h.t) {
-      h.t = t;
-      best_cr = cr;
-      best_material = material;
-      best_object = i + 1u;
+  if (kLargeScene) {
+    closest_sphere_bvh(o, d, h.t, best_cr, best_material, best_object);
+  } else {
+    for (uint i = 0u; i < kSphereCount; ++i) {
+      vec4 cr = scene.spheres[i].center_radius;
+      uint material = scene.spheres[i].material;
+      float t = intersect_sphere(o, d, cr.xyz, cr.w, 0.0, h.t);
+      if (t < h.t) {
+        h.t = t;
+        best_cr = cr;
+        best_material = material;
+        best_object = i + 1u;
+      }
     }
   }
   for (uint i = 0u; i < kPlaneCount; ++i) {
@@ -130,11 +207,11 @@ LightSample sample_light(vec3 p, inout uint rng) {
   float acc = 0.0;
   ls.light = kLightCount - 1u;
   for (uint i = 0u; i < kLightCount; ++i) {
-    float prob = scene.lights[i].radiance_prob.a;
+    float prob = light_at(i).radiance_prob.a;
     if (u >= acc && u < acc + prob) ls.light = i;
     acc += prob;
   }
-  vec4 cr = scene.lights[ls.light].center_radius;
+  vec4 cr = light_at(ls.light).center_radius;
   vec3 to = cr.xyz - p;
   float d2 = dot(to, to), r2 = cr.w * cr.w;
   float omc = one_minus_cos_max(r2, d2);
@@ -145,16 +222,16 @@ LightSample sample_light(vec3 p, inout uint rng) {
   vec3 a = abs(w.x) > 0.9 ? vec3(0.0, 1.0, 0.0) : vec3(1.0, 0.0, 0.0);
   vec3 t = normalize(cross(a, w)), b = cross(w, t);
   ls.dir = normalize(sin_t * cos(phi) * t + sin_t * sin(phi) * b + cos_t * w);
-  ls.pdf = scene.lights[ls.light].radiance_prob.a / (2.0 * kPi * omc);
+  ls.pdf = light_at(ls.light).radiance_prob.a / (2.0 * kPi * omc);
   ls.valid = d2 > r2;  // not inside the light
   return ls;
 }
 
 // The density sample_light would have given direction towards light i from p.
 float light_pdf(vec3 p, uint i) {
-  vec4 cr = scene.lights[i].center_radius;
+  vec4 cr = light_at(i).center_radius;
   vec3 to = cr.xyz - p;
-  return scene.lights[i].radiance_prob.a / (2.0 * kPi * one_minus_cos_max(cr.w * cr.w, dot(to, to)));
+  return light_at(i).radiance_prob.a / (2.0 * kPi * one_minus_cos_max(cr.w * cr.w, dot(to, to)));
 }
 
 // Power heuristic (beta = 2) weight of the strategy with density a.
@@ -181,7 +258,7 @@ vec3 trace_path(vec3 o, vec3 d, inout uint rng, out Hit first, out bool first_va
       first = h;
       first_valid = true;
     }
-    Material m = scene.materials[h.material];
+    Material m = material_at(h.material);
     bool entering = dot(d, h.n) < 0.0;
     vec3 n = entering ? h.n : -h.n;
     // A segment that ends on a back face travelled inside that object.
@@ -193,7 +270,7 @@ vec3 trace_path(vec3 o, vec3 d, inout uint rng, out Hit first, out bool first_va
       if (nee && prev_diffuse) {
         uint li = 0u;
         for (uint i = 0u; i < kLightCount; ++i)
-          if (scene.lights[i].material == h.material) li = i;
+          if (light_at(i).material == h.material) li = i;
         w = power_heuristic(prev_pdf, light_pdf(prev_p, li));
       }
       radiance += throughput * m.emission.rgb * w;
@@ -212,9 +289,9 @@ vec3 trace_path(vec3 o, vec3 d, inout uint rng, out Hit first, out bool first_va
           Hit sh;
           count_ray(kRayCountShadow);
           // Anything in between, glass included, blocks it (no caustics by light sampling).
-          if (closest_hit(spawn_origin(h, n, ls.dir), ls.dir, sh) && sh.material == scene.lights[ls.light].material) {
+          if (closest_hit(spawn_origin(h, n, ls.dir), ls.dir, sh) && sh.material == light_at(ls.light).material) {
             float w = power_heuristic(ls.pdf, cos_l / kPi);
-            radiance += throughput * (albedo / kPi) * scene.lights[ls.light].radiance_prob.rgb * cos_l * w / ls.pdf;
+            radiance += throughput * (albedo / kPi) * light_at(ls.light).radiance_prob.rgb * cos_l * w / ls.pdf;
           }
         }
       }

@@ -26,6 +26,9 @@ void add_render_flags(CLI::App* cmd, RenderFlags& f) {
   cmd->add_option("--cut-threshold", f.cut_threshold,
                   "a camera move above this fraction of the focus distance resets history (default 0.5)");
   cmd->add_flag("--generic", f.generic, "use the all-features raytrace pipeline instead of the scene's specialisation");
+  cmd->add_option("--scene-layout", f.scene_layout,
+                  "auto: by the scene's size (default); block: the scene in one uniform block, every sphere tested "
+                  "(at most 128 spheres, 64 materials, 16 lights); bvh: storage buffers and a BVH");
   cmd->add_option("--light-sampling", f.light_sampling,
                   "on: next-event estimation with multiple importance sampling (default); off: the paper's tracer");
   cmd->add_option("--reproject", f.reproject,
@@ -154,6 +157,10 @@ Job make_job(const RenderFlags& f) {
     throw InputError("--cut-threshold: must be a positive number");
   s.cut_threshold = f.cut_threshold;
   s.generic = f.generic;
+  if (f.scene_layout == "auto") s.scene_layout = SceneLayout::kAuto;
+  else if (f.scene_layout == "block") s.scene_layout = SceneLayout::kBlock;
+  else if (f.scene_layout == "bvh") s.scene_layout = SceneLayout::kBvh;
+  else throw InputError("--scene-layout: expected auto, block or bvh, got \"" + f.scene_layout + "\"");
   s.inject_nonfinite = f.inject_nonfinite;
   if (f.light_sampling != "on" && f.light_sampling != "off")
     throw InputError("--light-sampling: expected on or off, got \"" + f.light_sampling + "\"");

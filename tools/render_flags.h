@@ -25,6 +25,7 @@ struct RenderFlags {
   float reject_threshold = 0.05f;
   float cut_threshold = 0.5f;
   bool generic = false;
+  std::string scene_layout = "auto";
   bool inject_nonfinite = false;
   std::string light_sampling = "on";
   uint32_t samples_per_pass = 0;

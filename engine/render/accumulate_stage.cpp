@@ -9,7 +9,7 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
                                         const std::vector<VkBuffer>& frame_uniforms, const AccumulateInputs& in) {
   AccumulateStage st;
   const auto image = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
-  const std::vector<VkDescriptorType> bindings = {
+  std::vector<VkDescriptorType> bindings = {
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kAcBindingFrame
       VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // the raw colour and distance
       image, image,                       // history in, count in
@@ -23,6 +23,7 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
       image, image,                       // short history in, out
       VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kAcBindingExtraList
   };
+  add_scene_bindings(bindings);
   for (uint32_t v = 0; v < 3; ++v) {
     if (v == kAccumWithDebug && !debug) break;
     const uint32_t mask = v >= kAccumWithMask ? 1u : 0u, dbg = v == kAccumWithDebug ? 1u : 0u;
@@ -34,7 +35,8 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
                                           {gpu::kSpecAccumMask, mask},
                                           {gpu::kSpecAccumChain, chain},
                                           {gpu::kSpecAccumColour, in.colour_tests},
-                                          {gpu::kSpecAccumExtra, in.extra && m == gpu::kAccumReproject ? 1u : 0u}});
+                                          {gpu::kSpecAccumExtra, in.extra && m == gpu::kAccumReproject ? 1u : 0u},
+                                          {gpu::kSpecAccumLargeScene, in.scene->large ? 1u : 0u}});
     };
     st.plain[v] = create(gpu::kAccumPlain);
     if (mode == gpu::kAccumReproject) st.reproject[v] = create(gpu::kAccumReproject);
@@ -45,27 +47,28 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
   for (uint32_t slot = 0; slot < slots; ++slot)
     for (uint32_t parity = 0; parity < 2; ++parity) {
       const HistoryImages& h = *in.history;
-      vk::write_descriptors(ctx, st.sets[slot * 2 + parity],
-                            {
-                                {gpu::kAcBindingFrame, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, frame_uniforms[slot]},
-                                {gpu::kAcBindingColour, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, in.raw->buffer},
-                                {gpu::kAcBindingHistIn, image, VK_NULL_HANDLE, h.colour[parity].view},
-                                {gpu::kAcBindingCountIn, image, VK_NULL_HANDLE, h.count[parity].view},
-                                {gpu::kAcBindingHistOut, image, VK_NULL_HANDLE, h.colour[1 - parity].view},
-                                {gpu::kAcBindingCountOut, image, VK_NULL_HANDLE, h.count[1 - parity].view},
-                                {gpu::kAcBindingMask, image, VK_NULL_HANDLE, in.mask->view},
-                                {gpu::kAcBindingDebugColour, image, VK_NULL_HANDLE, in.debug_colour->view},
-                                {gpu::kAcBindingDebugDist, image, VK_NULL_HANDLE, in.debug_distance->view},
-                                {gpu::kAcBindingScene, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, in.scene},
-                                {gpu::kAcBindingTarget, image, VK_NULL_HANDLE, in.target->view},
-                                {gpu::kAcBindingChain, image, VK_NULL_HANDLE, in.chain_image->view},
-                                {gpu::kAcBindingHistChainIn, image, VK_NULL_HANDLE, h.chain[parity].view},
-                                {gpu::kAcBindingHistChainOut, image, VK_NULL_HANDLE, h.chain[1 - parity].view},
-                                {gpu::kAcBindingDebugPos, image, VK_NULL_HANDLE, in.debug_position->view},
-                                {gpu::kAcBindingFastIn, image, VK_NULL_HANDLE, h.fast[parity].view},
-                                {gpu::kAcBindingFastOut, image, VK_NULL_HANDLE, h.fast[1 - parity].view},
-                                {gpu::kAcBindingExtraList, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, in.extra_list->buffer},
-                            });
+      std::vector<vk::DescriptorWrite> writes = {
+          {gpu::kAcBindingFrame, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, frame_uniforms[slot]},
+          {gpu::kAcBindingColour, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, in.raw->buffer},
+          {gpu::kAcBindingHistIn, image, VK_NULL_HANDLE, h.colour[parity].view},
+          {gpu::kAcBindingCountIn, image, VK_NULL_HANDLE, h.count[parity].view},
+          {gpu::kAcBindingHistOut, image, VK_NULL_HANDLE, h.colour[1 - parity].view},
+          {gpu::kAcBindingCountOut, image, VK_NULL_HANDLE, h.count[1 - parity].view},
+          {gpu::kAcBindingMask, image, VK_NULL_HANDLE, in.mask->view},
+          {gpu::kAcBindingDebugColour, image, VK_NULL_HANDLE, in.debug_colour->view},
+          {gpu::kAcBindingDebugDist, image, VK_NULL_HANDLE, in.debug_distance->view},
+          {gpu::kAcBindingScene, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, in.scene->block.buffer},
+          {gpu::kAcBindingTarget, image, VK_NULL_HANDLE, in.target->view},
+          {gpu::kAcBindingChain, image, VK_NULL_HANDLE, in.chain_image->view},
+          {gpu::kAcBindingHistChainIn, image, VK_NULL_HANDLE, h.chain[parity].view},
+          {gpu::kAcBindingHistChainOut, image, VK_NULL_HANDLE, h.chain[1 - parity].view},
+          {gpu::kAcBindingDebugPos, image, VK_NULL_HANDLE, in.debug_position->view},
+          {gpu::kAcBindingFastIn, image, VK_NULL_HANDLE, h.fast[parity].view},
+          {gpu::kAcBindingFastOut, image, VK_NULL_HANDLE, h.fast[1 - parity].view},
+          {gpu::kAcBindingExtraList, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, in.extra_list->buffer},
+      };
+      add_scene_writes(writes, *in.scene);
+      vk::write_descriptors(ctx, st.sets[slot * 2 + parity], writes);
     }
   return st;
 }

@@ -8,6 +8,7 @@
 #include <array>
 #include <vector>
 
+#include "render/scene_buffers.h"
 #include "vk/pipeline.h"
 #include "vk/resources.h"
 
@@ -30,7 +31,7 @@ struct AccumulateInputs {
   // The specular chains (shared.h kChain*); 1x1 stand-ins without them.
   bool chain = false;
   uint32_t colour_tests = 0;  // shared.h kReprojClip | kReprojClamp | kReprojNeighbourhood
-  VkBuffer scene = VK_NULL_HANDLE;  // SceneUniforms, the raytrace stage's
+  const SceneBuffers* scene = nullptr;  // the raytrace stage's
   const vk::Image* target;
   const vk::Image* chain_image;
   // The extra-sample list (shared.h ExtraListHeader); extra: the reproject

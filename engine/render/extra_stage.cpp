@@ -9,7 +9,7 @@ ExtraStage create_extra_stage(const vk::Context& ctx, VkDescriptorPool pool, con
                               const RaytraceStage& raytrace, const vk::Buffer& list, const HistoryImages& history,
                               const vk::Image& mask) {
   ExtraStage st;
-  const std::vector<VkDescriptorType> bindings = {
+  std::vector<VkDescriptorType> bindings = {
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kRtBindingFrame
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kRtBindingScene
       VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kExBindingList
@@ -18,23 +18,26 @@ ExtraStage create_extra_stage(const vk::Context& ctx, VkDescriptorPool pool, con
       VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kRtBindingRayCount
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kExBindingMask
   };
+  add_scene_bindings(bindings);
   st.pipeline = vk::create_compute_pipeline(ctx, "extra.comp.spv", bindings, raytrace.spec, VK_NULL_HANDLE,
                                             sizeof(uint32_t));
   const uint32_t slots = uint32_t(frame_uniforms.size());
   st.sets = vk::allocate_sets(ctx, pool, st.pipeline.set_layout, 2 * slots);
   const auto image = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, buffer = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
   for (uint32_t slot = 0; slot < slots; ++slot)
-    for (uint32_t parity = 0; parity < 2; ++parity)
-      vk::write_descriptors(ctx, st.sets[slot * 2 + parity],
-                            {
-                                {gpu::kRtBindingFrame, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, frame_uniforms[slot]},
-                                {gpu::kRtBindingScene, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, raytrace.scene.buffer},
-                                {gpu::kExBindingList, buffer, list.buffer},
-                                {gpu::kExBindingHistory, image, VK_NULL_HANDLE, history.colour[1 - parity].view},
-                                {gpu::kExBindingCount, image, VK_NULL_HANDLE, history.count[1 - parity].view},
-                                {gpu::kRtBindingRayCount, buffer, raytrace.ray_count.buffer},
-                                {gpu::kExBindingMask, image, VK_NULL_HANDLE, mask.view},
-                            });
+    for (uint32_t parity = 0; parity < 2; ++parity) {
+      std::vector<vk::DescriptorWrite> writes = {
+          {gpu::kRtBindingFrame, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, frame_uniforms[slot]},
+          {gpu::kRtBindingScene, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, raytrace.scene.block.buffer},
+          {gpu::kExBindingList, buffer, list.buffer},
+          {gpu::kExBindingHistory, image, VK_NULL_HANDLE, history.colour[1 - parity].view},
+          {gpu::kExBindingCount, image, VK_NULL_HANDLE, history.count[1 - parity].view},
+          {gpu::kRtBindingRayCount, buffer, raytrace.ray_count.buffer},
+          {gpu::kExBindingMask, image, VK_NULL_HANDLE, mask.view},
+      };
+      add_scene_writes(writes, raytrace.scene);
+      vk::write_descriptors(ctx, st.sets[slot * 2 + parity], writes);
+    }
   return st;
 }
 

@@ -12,22 +12,6 @@
 #include "vk/context.h"
 
 namespace ag {
-namespace {
-
-gpu::Material to_gpu(const Material& m) {
-  gpu::Material g{};
-  g.diffuse_albedo = glm::vec4(m.diffuse_albedo, m.w_diffuse);
-  g.checker_albedo = glm::vec4(m.checker_albedo, m.checker_size);
-  g.metal_albedo = glm::vec4(m.metal_albedo, m.w_metal);
-  g.absorption = glm::vec4(m.absorption, m.w_dielectric);
-  g.emission = glm::vec4(m.emission, 0.0f);
-  g.ior = m.ior;
-  g.fuzz = m.fuzz;
-  g.flags = (m.checker ? gpu::kMatChecker : 0u) | (m.emissive ? gpu::kMatEmissive : 0u);
-  return g;
-}
-
-}  // namespace
 
 // llvmpipe hands each of its threads one contiguous block of a dispatch's
 // workgroups, in row-major order: with the tiles in image order one thread gets
@@ -53,36 +37,10 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
                                     const vk::Buffer& raw, const vk::Image& target,
                                     const vk::Image& chain) {
   RaytraceStage st;
-  // The loader caps the counts at the block's sizes.
-  st.scene = vk::create_host_buffer(ctx, sizeof(gpu::SceneUniforms), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
-  auto* block = static_cast<gpu::SceneUniforms*>(st.scene.mapped);
-  std::memset(block, 0, sizeof(*block));
-  for (size_t i = 0; i < scene.spheres.size(); ++i) {
-    const auto& sp = scene.spheres[i];
-    block->spheres[i] = {glm::vec4(sp.center, sp.radius), sp.material, 0, 0, 0};
-  }
-  for (size_t i = 0; i < scene.planes.size(); ++i) {
-    const auto& pl = scene.planes[i];
-    block->planes[i] = {glm::vec4(pl.normal, pl.offset), pl.material, 0, 0, 0};
-  }
-  for (size_t i = 0; i < scene.materials.size(); ++i) block->materials[i] = to_gpu(scene.materials[i]);
-  // Lights for light sampling, chosen with probability proportional to their
-  // power (luminance of the radiance times the sphere's area).
-  uint32_t lights = 0;
-  double total = 0;
-  for (const auto& sp : scene.spheres) {
-    const Material& m = scene.materials[sp.material];
-    if (!m.emissive || lights == gpu::kMaxLights) continue;
-    double power = (0.2126 * m.emission.r + 0.7152 * m.emission.g + 0.0722 * m.emission.b) * sp.radius * sp.radius;
-    block->lights[lights] = {glm::vec4(sp.center, sp.radius), glm::vec4(m.emission, float(power)), sp.material, 0, 0, 0};
-    total += power;
-    ++lights;
-  }
-  for (uint32_t i = 0; i < lights; ++i)
-    block->lights[i].radiance_prob.a = total > 0 ? float(block->lights[i].radiance_prob.a / total) : 1.0f / lights;
-  st.light_count = lights;
+  st.scene = create_scene_buffers(ctx, scene, s.scene_layout);
+  st.light_count = st.scene.light_count;
 
-  const std::vector<VkDescriptorType> bindings = {
+  std::vector<VkDescriptorType> bindings = {
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kRtBindingFrame
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kRtBindingScene
       VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kRtBindingColour (the raw colour)
@@ -90,9 +48,15 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kRtBindingChain
       VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kRtBindingRayCount
   };
-  // Equal passes: the largest divisor of spp within the loop budget.
-  const uint32_t max_per_pass =
-      s.samples_per_pass ? s.samples_per_pass : std::max(1u, gpu::kLoopBudgetPerPass / (s.max_depth + 1));
+  add_scene_bindings(bindings);
+  // Equal passes: the largest divisor of spp within the loop budget. A ray
+  // through the BVH loops over the nodes it visits (at most about four a
+  // level, the pops included) and a leaf's spheres, for the path segment and
+  // its shadow ray.
+  const uint32_t per_segment = st.scene.large ? 2 * (4 * st.scene.bvh_depth + gpu::kBvhLeafSize) : 1;
+  const uint32_t max_per_pass = s.samples_per_pass
+                                    ? s.samples_per_pass
+                                    : std::max(1u, gpu::kLoopBudgetPerPass / ((s.max_depth + 1) * per_segment));
   st.samples_per_pass = 1;
   for (uint32_t d = std::min(s.spp, max_per_pass); d >= 1; --d)
     if (s.spp % d == 0) {
@@ -111,7 +75,8 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
                                (s.inject_nonfinite ? gpu::kFeatureInjectNonFinite : 0u) |
                                (s.light_sampling ? gpu::kFeatureLightSampling : 0u) |
                                (traces_chain(scene, s) ? gpu::kFeatureChain : 0u) |
-                               (s.count_rays ? gpu::kFeatureCountRays : 0u)},
+                               (s.count_rays ? gpu::kFeatureCountRays : 0u) |
+                               (st.scene.large ? gpu::kFeatureBvh : 0u)},
       {gpu::kSpecLightCount, st.light_count},
   };
   st.pipeline = vk::create_compute_pipeline(ctx, "raytrace.comp.spv", bindings, spec, VK_NULL_HANDLE,
@@ -122,15 +87,16 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
   std::memset(st.ray_count.mapped, 0, gpu::kRayCounts * sizeof(uint32_t));
   st.sets = vk::allocate_sets(ctx, pool, st.pipeline.set_layout, uint32_t(frame_uniforms.size()));
   for (size_t i = 0; i < st.sets.size(); ++i) {
-    vk::write_descriptors(ctx, st.sets[i],
-                          {
-                              {gpu::kRtBindingFrame, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, frame_uniforms[i]},
-                              {gpu::kRtBindingScene, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, st.scene.buffer},
-                              {gpu::kRtBindingColour, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, raw.buffer},
-                              {gpu::kRtBindingTarget, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, target.view},
-                              {gpu::kRtBindingChain, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, chain.view},
-                              {gpu::kRtBindingRayCount, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, st.ray_count.buffer},
-                          });
+    std::vector<vk::DescriptorWrite> writes = {
+        {gpu::kRtBindingFrame, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, frame_uniforms[i]},
+        {gpu::kRtBindingScene, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, st.scene.block.buffer},
+        {gpu::kRtBindingColour, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, raw.buffer},
+        {gpu::kRtBindingTarget, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, target.view},
+        {gpu::kRtBindingChain, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, chain.view},
+        {gpu::kRtBindingRayCount, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, st.ray_count.buffer},
+    };
+    add_scene_writes(writes, st.scene);
+    vk::write_descriptors(ctx, st.sets[i], writes);
   }
   return st;
 }
@@ -154,7 +120,7 @@ void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const Raytrace
 
 void destroy(const vk::Context& ctx, RaytraceStage& st) {
   vk::destroy(ctx, st.pipeline);
-  vk::destroy(ctx, st.scene);
+  destroy(ctx, st.scene);
   vk::destroy(ctx, st.ray_count);
   st.sets.clear();  // freed with their pool
 }

@@ -6,6 +6,7 @@
 
 #include <vector>
 
+#include "render/scene_buffers.h"
 #include "render/settings.h"
 #include "scene/scene.h"
 #include "vk/pipeline.h"
@@ -15,7 +16,7 @@ namespace ag {
 
 struct RaytraceStage {
   vk::ComputePipeline pipeline;
-  vk::Buffer scene;                       // SceneUniforms, written once
+  SceneBuffers scene;                     // written once
   vk::Buffer ray_count;                   // shared.h kRayCount*: rays cast since creation (with count_rays)
   uint32_t light_count = 0;
   // The frame's spp as passes of equal size (shared.h kLoopBudgetPerPass).

@@ -79,11 +79,12 @@ Renderer::Renderer(vk::Context& ctx, const Scene& scene, const RenderSettings& s
 
   // Sized for every stage's sets in every slot and parity, with room: a slot
   // has 8 sets (raytrace 1, accumulate 2, extra 2, tonemap 3) holding 13
-  // uniform buffers, 45 storage images and 13 storage buffers.
+  // uniform buffers, 45 storage images and 33 storage buffers (the scene's 4
+  // in raytrace's, accumulate's and extra's).
   VkDescriptorPoolSize sizes[] = {
       {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 16 * kFrameSlots},
       {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 64 * kFrameSlots},
-      {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 16 * kFrameSlots},
+      {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 40 * kFrameSlots},
   };
   VkDescriptorPoolCreateInfo dp{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
   dp.maxSets = 12 * kFrameSlots;
@@ -172,7 +173,7 @@ void Renderer::create_size_dependent() {
   if (acc)
     accumulate_ = create_accumulate_stage(ctx_, settings_.accumulate, dbg, descriptor_pool_, uniform_buffers,
                                           {&raw_, &history_, &mask_, &debug_colour_, &debug_distance_,
-                                           &debug_position_, chain, colour_tests, raytrace_.scene.buffer, &target_,
+                                           &debug_position_, chain, colour_tests, &raytrace_.scene, &target_,
                                            &chain_, &extra_list_, extra});
   if (extra)
     extra_ = create_extra_stage(ctx_, descriptor_pool_, uniform_buffers, raytrace_, extra_list_, history_, mask_);

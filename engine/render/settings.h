@@ -6,6 +6,10 @@
 
 namespace ag {
 
+// How the scene reaches the shaders (render/scene_buffers.h): auto by its size,
+// the uniform block (small scenes only), or storage buffers and a BVH.
+enum class SceneLayout : uint32_t { kAuto = 0, kBlock = 1, kBvh = 2 };
+
 struct RenderSettings {
   uint32_t width = 1280, height = 720;
   uint32_t spp = 1;        // samples per pixel per frame, looped inside the shader
@@ -14,6 +18,7 @@ struct RenderSettings {
   float exposure = 0.0f;   // stops
   bool tonemap = true;     // record the tonemap stage (only needed for PNG / display)
   bool generic = false;    // the all-features raytrace pipeline instead of the scene's specialisation
+  SceneLayout scene_layout = SceneLayout::kAuto;
 
   // Temporal accumulation (shared.h kAccum*): none, plain or reproject.
   uint32_t accumulate = 0;

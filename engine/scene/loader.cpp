@@ -13,6 +13,12 @@
 namespace ag {
 namespace {
 
+std::string gib(double bytes) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.1f GiB", bytes / double(1u << 30));
+  return buf;
+}
+
 using json = nlohmann::json;
 
 // Carries the file name and the JSON path of the value being read, so that
@@ -295,14 +301,20 @@ Scene parse_scene(const std::string& text, const std::string& path) {
     }
   }
 
-  // The raytrace stage keeps the scene in one uniform block of fixed size.
-  if (s.spheres.size() > gpu::kMaxSpheres)
-    r.fail("objects", "at most " + std::to_string(gpu::kMaxSpheres) + " spheres, lights included");
+  // A small scene lives in one uniform block, a large one in storage buffers
+  // with a BVH (render/scene_buffers.h); planes are always in the block.
+  if (s.spheres.size() > kMaxSceneSpheres)
+    r.fail("objects", std::to_string(s.spheres.size()) + " spheres would need about " +
+                          gib(double(s.spheres.size()) * kBytesPerSphere) + " for the scene and its BVH; at most " +
+                          std::to_string(kMaxSceneSpheres) + ", lights included");
   if (s.planes.size() > gpu::kMaxPlanes) r.fail("objects", "at most " + std::to_string(gpu::kMaxPlanes) + " planes");
   size_t lights = root.contains("lights") ? root["lights"].size() : 0;
-  if (lights > gpu::kMaxLights) r.fail("lights", "at most " + std::to_string(gpu::kMaxLights) + " lights");
-  if (s.materials.size() > gpu::kMaxMaterials)
-    r.fail("materials", "at most " + std::to_string(gpu::kMaxMaterials) + " materials, one per light included");
+  // Light sampling chooses among them in a loop the pipeline unrolls.
+  if (lights > kMaxSceneLights) r.fail("lights", "at most " + std::to_string(kMaxSceneLights) + " lights");
+  if (s.materials.size() > kMaxSceneMaterials)
+    r.fail("materials", std::to_string(s.materials.size()) + " materials would need about " +
+                            gib(double(s.materials.size()) * sizeof(gpu::Material)) + "; at most " +
+                            std::to_string(kMaxSceneMaterials) + ", one per light included");
 
   s.sky = read_sky(r, r.required(root, "", "sky"));
   if (root.contains("render")) s.render = read_render(r, root["render"]);

@@ -9,6 +9,14 @@
 
 namespace ag {
 
+// What a scene may hold. A sphere costs about kBytesPerSphere in all: 32 on
+// the device, the BVH's nodes (at most two per sphere, 32 each, fewer with
+// leaves of several), and the build's boxes, centres and order on the host.
+inline constexpr size_t kMaxSceneSpheres = size_t(1) << 25;
+inline constexpr size_t kMaxSceneMaterials = size_t(1) << 24;
+inline constexpr size_t kMaxSceneLights = 256;
+inline constexpr double kBytesPerSphere = 32 + 64 + 40;
+
 Scene load_scene(const std::string& path);
 Scene parse_scene(const std::string& text, const std::string& path_for_messages);
 

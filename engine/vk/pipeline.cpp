@@ -42,7 +42,7 @@ ComputePipeline create_compute_pipeline(const Context& ctx, const std::string& s
   ComputePipeline p;
   std::vector<VkDescriptorSetLayoutBinding> layout_bindings;
   for (uint32_t i = 0; i < bindings.size(); ++i)
-    layout_bindings.push_back({i, bindings[i], 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr});
+    if (bindings[i] != kNoBinding) layout_bindings.push_back({i, bindings[i], 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr});
   VkDescriptorSetLayoutCreateInfo set_info{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO};
   set_info.bindingCount = uint32_t(layout_bindings.size());
   set_info.pBindings = layout_bindings.data();

@@ -28,7 +28,10 @@ struct ComputePipeline {
   VkPipeline pipeline = VK_NULL_HANDLE;
 };
 
-// bindings: descriptor types in binding order 0..n-1, all visible to compute.
+// A gap in a binding list: no descriptor at that number.
+inline constexpr VkDescriptorType kNoBinding = VK_DESCRIPTOR_TYPE_MAX_ENUM;
+
+// bindings: descriptor types in binding order 0..n-1 (kNoBinding: none), all visible to compute.
 // cache: VK_NULL_HANDLE = the context's on-disk pipeline cache.
 // push_constant_bytes: the size of a compute push-constant block, 0 for none.
 ComputePipeline create_compute_pipeline(const Context& ctx, const std::string& spirv_name,

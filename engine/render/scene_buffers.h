@@ -1,0 +1,47 @@
+// scene_buffers.h: the scene as the shaders read it. A small scene is one
+// uniform block (shared.h SceneUniforms): llvmpipe reads a uniform at a
+// uniform offset once for all lanes, and the raytrace loops unroll over its
+// counts. A large one (shared.h kFeatureBvh) keeps its spheres, materials and
+// lights in storage buffers and its spheres in a BVH (scene/bvh.h); its
+// planes, few and unbounded, stay in the block and are tested apart.
+#pragma once
+
+#include <vulkan/vulkan.h>
+
+#include <cstdint>
+#include <vector>
+
+#include "render/settings.h"
+#include "scene/scene.h"
+#include "vk/pipeline.h"
+#include "vk/resources.h"
+
+namespace ag {
+
+struct SceneBuffers {
+  vk::Buffer block;                            // SceneUniforms
+  vk::Buffer spheres, materials, lights, bvh;  // a large scene's; 1-element stand-ins for a small one
+  bool large = false;
+  uint32_t light_count = 0;
+  uint32_t bvh_nodes = 0, bvh_depth = 0;
+  double bvh_build_ms = 0;
+  uint64_t bytes = 0;  // the scene's buffers, in all
+};
+
+// Spheres from which auto takes the BVH (docs/performance.md, "Scenes of any size").
+inline constexpr uint32_t kBvhSwitchSpheres = 64;
+
+// Whether the scene takes the large layout: it does not fit the block, or
+// layout says so, or (auto) it has at least kBvhSwitchSpheres spheres.
+// Throws InputError when layout is kBlock and the scene does not fit.
+bool uses_bvh(const Scene& scene, SceneLayout layout);
+
+SceneBuffers create_scene_buffers(const vk::Context& ctx, const Scene& scene, SceneLayout layout);
+void destroy(const vk::Context& ctx, SceneBuffers& b);
+
+// The storage-buffer bindings of every stage that reads the scene (shared.h
+// kSceneBinding*), appended after a gap; and their writes.
+void add_scene_bindings(std::vector<VkDescriptorType>& bindings);
+void add_scene_writes(std::vector<vk::DescriptorWrite>& writes, const SceneBuffers& b);
+
+}  // namespace ag

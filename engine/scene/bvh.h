@@ -1,0 +1,40 @@
+// bvh.h: a bounding volume hierarchy over a scene's spheres, built on the CPU
+// at load time, for scenes too large to test every sphere per ray.
+//
+// A binary tree, binned SAH, stored depth-first with a node's two children
+// side by side (so an interior node names only the first), the layout the
+// shader's traversal reads (shared.h BvhNode). The spheres are reordered so
+// that every leaf's spheres are contiguous.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "scene/scene.h"
+#include "shared.h"
+
+namespace ag {
+
+struct Bvh {
+  std::vector<gpu::BvhNode> nodes;  // nodes[0] is the root
+  std::vector<uint32_t> order;      // the sphere at leaf slot k is scene.spheres[order[k]]
+  uint32_t depth = 0;               // the longest root-to-leaf path, in nodes
+  double build_ms = 0;
+};
+
+// Builds the hierarchy over spheres. Never deeper than gpu::kBvhMaxDepth (the
+// shader's stack): where the SAH would go deeper, the split is at the median.
+Bvh build_bvh(const std::vector<SphereObject>& spheres);
+
+// Brute force and BVH closest hits on the CPU, for the tests (and nothing
+// else): the index into spheres of the nearest hit along the ray in (t_min,
+// t_max), or -1.
+struct CpuHit {
+  int sphere = -1;
+  float t = 0;
+};
+CpuHit closest_sphere_brute(const std::vector<SphereObject>& spheres, glm::vec3 o, glm::vec3 d, float t_max);
+CpuHit closest_sphere_bvh(const Bvh& bvh, const std::vector<SphereObject>& spheres, glm::vec3 o, glm::vec3 d,
+                          float t_max);
+
+}  // namespace ag
