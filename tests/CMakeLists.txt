@@ -22,6 +22,10 @@ afterglow_test(test_light_sampling)
 # synchronization validation: any message fails the test.
 gtest_discover_tests(test_render_analytic TEST_PREFIX "validation." DISCOVERY_TIMEOUT 60
   PROPERTIES TIMEOUT 300 ENVIRONMENT "AFTERGLOW_TEST_VALIDATION=1")
+afterglow_test(test_bvh)
+# The BVH's storage buffers and their descriptors under synchronization validation.
+gtest_discover_tests(test_bvh TEST_PREFIX "validation." TEST_FILTER "Bvh.BothLayouts*" DISCOVERY_TIMEOUT 60
+  PROPERTIES TIMEOUT 300 ENVIRONMENT "AFTERGLOW_TEST_VALIDATION=1")
 afterglow_test(test_scene_loader)
 afterglow_test(test_cli)
 afterglow_test(test_camera)

@@ -26,11 +26,18 @@ struct RenderCommand {
   std::string frame_log;
 };
 
-void print_stats(const vk::Context& ctx, const Job& job, const std::vector<FrameStats>& all) {
+void print_stats(const vk::Context& ctx, const Job& job, const SceneBuffers& scene,
+                 const std::vector<FrameStats>& all) {
   const RenderSettings& s = job.settings;
   std::printf("device: %s (%s)\n", ctx.properties.deviceName, ctx.driver_info.c_str());
   std::printf("size: %ux%u, spp %u, max depth %u, accumulate %s, frames %u\n", s.width, s.height, s.spp,
               s.max_depth, accumulate_name(s.accumulate), job.frames);
+  if (scene.large)
+    std::printf("scene: %zu spheres in a BVH of %u nodes, depth %u, built in %.1f ms; %.1f MiB of scene buffers\n",
+                job.scene.spheres.size(), scene.bvh_nodes, scene.bvh_depth, scene.bvh_build_ms,
+                double(scene.bytes) / double(1u << 20));
+  else
+    std::printf("scene: %zu spheres in the uniform block (every sphere tested)\n", job.scene.spheres.size());
   // The first frame pays one-off costs (first touch of the images, lazy driver
   // work): with more than one frame it is left out of the median.
   size_t first = all.size() > 1 ? 1 : 0;
@@ -121,7 +128,7 @@ int run_render(RenderCommand& c) {
   renderer.finish();
   for (const auto& st : renderer.take_finished()) all.push_back(st);
   progress.finish(done);
-  if (c.stats) print_stats(ctx, job, all);
+  if (c.stats) print_stats(ctx, job, renderer.scene_buffers(), all);
   if (!c.frame_log.empty()) write_frame_log(c.frame_log, ctx, job, all);
   int status = validation_status(ctx);
   if (stopped) {

@@ -109,6 +109,8 @@ class Renderer {
   FrameImages read_back() const;
 
   const RenderSettings& settings() const { return settings_; }
+  // The scene as the shaders read it: its layout, the BVH's size and build time.
+  const SceneBuffers& scene_buffers() const { return raytrace_.scene; }
   // The image the tonemap writes (rgba8), for presentation.
   const vk::Image& ldr_image() const { return ldr_; }
 

@@ -209,7 +209,10 @@ CpuHit closest_sphere_bvh(const Bvh& bvh, const std::vector<SphereObject>& spher
   float stack_t[gpu::kBvhMaxDepth];
   uint32_t sp = 0;
   uint32_t idx = 0;
-  if (intersect_box(bvh.nodes[0], o, inv_d, h.t) == std::numeric_limits<float>::infinity()) return h;
+  if (intersect_box(bvh.nodes[0], o, inv_d, h.t) == std::numeric_limits<float>::infinity()) {
+    h.t = 0;
+    return h;
+  }
   for (;;) {
     const gpu::BvhNode& n = bvh.nodes[idx];
     const uint32_t first = float_to_bits(n.lo.w), count = float_to_bits(n.hi.w);

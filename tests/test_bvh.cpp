@@ -1,0 +1,203 @@
+// Scenes of any size: the BVH against brute force on the CPU, the two scene
+// layouts against each other on the device, and large scenes end to end.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <random>
+#include <sstream>
+
+#include "render/scene_buffers.h"
+#include "render_helpers.h"
+#include "scene/bvh.h"
+#include "util/error.h"
+#include "shared.h"
+
+namespace ag::test {
+namespace {
+
+std::vector<SphereObject> random_spheres(std::mt19937& rng, size_t n, float extent, float rmin, float rmax) {
+  std::uniform_real_distribution<float> pos(-extent, extent), rad(rmin, rmax);
+  std::vector<SphereObject> s(n);
+  for (auto& sp : s) {
+    sp.center = {pos(rng), pos(rng), pos(rng)};
+    sp.radius = rad(rng);
+  }
+  return s;
+}
+
+glm::vec3 random_direction(std::mt19937& rng) {
+  std::normal_distribution<float> g;
+  for (;;) {
+    glm::vec3 d(g(rng), g(rng), g(rng));
+    if (glm::dot(d, d) > 1e-6f) return glm::normalize(d);
+  }
+}
+
+// Every ray's closest hit through the BVH is brute force's: the same sphere
+// at the same distance (the same intersection code), or both miss.
+void expect_same_hits(const std::vector<SphereObject>& spheres, std::mt19937& rng, int rays, float origin_extent,
+                      const char* what) {
+  Bvh bvh = build_bvh(spheres);
+  EXPECT_LE(bvh.depth, gpu::kBvhMaxDepth) << what;
+  std::uniform_real_distribution<float> pos(-origin_extent, origin_extent);
+  int hits = 0, mismatches = 0;
+  std::uniform_int_distribution<size_t> pick(0, spheres.size() - 1);
+  for (int i = 0; i < rays; ++i) {
+    glm::vec3 o(pos(rng), pos(rng), pos(rng)), d = random_direction(rng);
+    // Every other ray aimed at a sphere (near its rim, or its centre), so that small ones are hit too.
+    if (i % 2) {
+      const SphereObject& s = spheres[pick(rng)];
+      glm::vec3 to = s.center + random_direction(rng) * s.radius * float(i % 4 == 1 ? 0.99 : 0.0) - o;
+      if (glm::dot(to, to) > 0.0f) d = glm::normalize(to);
+    }
+    CpuHit a = closest_sphere_brute(spheres, o, d, INFINITY);
+    CpuHit b = closest_sphere_bvh(bvh, spheres, o, d, INFINITY);
+    hits += a.sphere >= 0;
+    if (a.sphere != b.sphere || a.t != b.t) {
+      // Two spheres at exactly the same distance may come in either order.
+      if (a.sphere >= 0 && b.sphere >= 0 && a.t == b.t) continue;
+      if (++mismatches <= 5)
+        ADD_FAILURE() << what << ": ray " << i << ": brute " << a.sphere << " at " << a.t << ", bvh " << b.sphere
+                      << " at " << b.t;
+    }
+  }
+  EXPECT_EQ(mismatches, 0) << what;
+  EXPECT_GT(hits, rays / 20) << what << ": the rays must hit something for the test to mean anything";
+}
+
+TEST(Bvh, SameClosestHitAsBruteForce) {
+  std::mt19937 rng(7);
+  // 10^5 rays on random scenes: uniform, mixed sizes, rays from inside the cloud and from afar.
+  expect_same_hits(random_spheres(rng, 2000, 10.0f, 0.05f, 0.5f), rng, 50000, 12.0f, "uniform, 2000 spheres");
+  expect_same_hits(random_spheres(rng, 300, 50.0f, 0.01f, 20.0f), rng, 30000, 60.0f, "mixed sizes, 300 spheres");
+  auto big = random_spheres(rng, 5000, 1.0f, 0.001f, 0.01f);
+  big.push_back({glm::vec3(0, -1000, 0), 999.0f, 0});  // a ground sphere, as in the cover scene
+  expect_same_hits(big, rng, 20000, 1.5f, "dense cloud over a ground sphere");
+}
+
+TEST(Bvh, DegenerateScenesStayWithinTheStack) {
+  std::mt19937 rng(11);
+  // Every sphere at one centre: no SAH split exists; median splits keep it balanced.
+  std::vector<SphereObject> same(100000, SphereObject{glm::vec3(1, 2, 3), 0.5f, 0});
+  Bvh a = build_bvh(same);
+  EXPECT_LE(a.depth, gpu::kBvhMaxDepth);
+  // Spheres on a line with geometrically growing gaps: the SAH alone would
+  // peel one sphere a level.
+  std::vector<SphereObject> line;
+  for (int i = 0; i < 2000; ++i) line.push_back({glm::vec3(std::pow(1.01f, float(i)), 0, 0), 0.001f, 0});
+  Bvh b = build_bvh(line);
+  EXPECT_LE(b.depth, gpu::kBvhMaxDepth);
+  expect_same_hits(line, rng, 20000, 3.0f, "a line of growing gaps");
+  // One sphere, and none.
+  Bvh one = build_bvh({SphereObject{glm::vec3(0), 1.0f, 0}});
+  EXPECT_EQ(one.nodes.size(), 1u);
+  EXPECT_EQ(closest_sphere_bvh(one, {SphereObject{glm::vec3(0), 1.0f, 0}}, glm::vec3(0, 0, 5), glm::vec3(0, 0, -1),
+                               INFINITY)
+                .sphere,
+            0);
+}
+
+// A scene of n spheres in the JSON format, with a light and a ground plane.
+std::string sphere_field_json(size_t n, uint32_t seed, size_t materials, size_t lights) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  std::ostringstream j;
+  j << R"({"camera": {"position": [0, 3, 9], "look_at": [0, 0.5, 0], "vfov": 40}, "materials": {)";
+  j << R"("ground": {"diffuse": {"albedo": [0.5, 0.5, 0.5]}}, "mirror": {"metal": {"albedo": [0.9, 0.9, 0.9]}},)";
+  j << R"("glass": {"dielectric": {"ior": 1.5}})";
+  for (size_t m = 0; m < materials; ++m)
+    j << ", \"m" << m << "\": {\"diffuse\": {\"albedo\": [" << u(rng) << ", " << u(rng) << ", " << u(rng) << "]}}";
+  j << R"(}, "objects": [{"type": "plane", "normal": [0, 1, 0], "offset": 0, "material": "ground"})";
+  const float side = 4.0f * std::sqrt(float(n) / 100.0f);
+  for (size_t i = 0; i < n; ++i) {
+    float r = 0.05f + 0.1f * u(rng);
+    size_t m = size_t(u(rng) * float(materials + 2));
+    std::string name = m == materials ? "mirror" : m == materials + 1 ? "glass" : "m" + std::to_string(m);
+    j << ", {\"type\": \"sphere\", \"center\": [" << (u(rng) - 0.5f) * side << ", " << r + 0.5f * u(rng) << ", "
+      << (u(rng) - 0.5f) * side << "], \"radius\": " << r << ", \"material\": \"" << name << "\"}";
+  }
+  j << R"(], "lights": [)";
+  for (size_t l = 0; l < lights; ++l)
+    j << (l ? ", " : "") << "{\"type\": \"sphere\", \"center\": [" << (u(rng) - 0.5f) * 8.0f << ", " << 3.0f + u(rng)
+      << ", " << (u(rng) - 0.5f) * 8.0f << "], \"radius\": 0.2, \"radiance\": [" << 40.0f / float(lights) << ", "
+      << 40.0f / float(lights) << ", " << 40.0f / float(lights) << "]}";
+  j << R"(], "sky": {"type": "constant", "radiance": [0.1, 0.12, 0.15]}})";
+  return j.str();
+}
+
+// The device's traversal against its brute force: a scene that fits the
+// uniform block renders to the same bytes through the BVH (the same sphere
+// tests, the same random numbers), camera rays, bounces, shadow rays and all.
+TEST(Bvh, BothLayoutsGiveTheSameBytes) {
+  for (uint32_t seed : {1u, 2u}) {
+    Scene scene = parse_scene(sphere_field_json(100, seed, 20, 3), "field.json");
+    FrameImages img[2];
+    for (int large = 0; large < 2; ++large) {
+      RenderSettings s = make_settings(64, 36, 4, 8);
+      s.seed = seed;
+      s.scene_layout = large ? SceneLayout::kBvh : SceneLayout::kBlock;
+      img[large] = render_frame(scene, s);
+    }
+    EXPECT_EQ(img[0].colour, img[1].colour) << "seed " << seed;
+    EXPECT_EQ(img[0].distance, img[1].distance) << "seed " << seed;
+  }
+  Scene paper = load_scene(AFTERGLOW_SOURCE_DIR "/scenes/paper.json");
+  FrameImages p[2];
+  for (int large = 0; large < 2; ++large) {
+    RenderSettings s = make_settings(64, 36, 4, 8);
+    s.scene_layout = large ? SceneLayout::kBvh : SceneLayout::kBlock;
+    p[large] = render_frame(paper, s);
+  }
+  EXPECT_EQ(p[0].colour, p[1].colour) << "paper";
+}
+
+TEST(Bvh, AutoLayoutFollowsTheScenesSize) {
+  Scene small = load_scene(AFTERGLOW_SOURCE_DIR "/scenes/paper.json");
+  EXPECT_FALSE(uses_bvh(small, SceneLayout::kAuto));
+  EXPECT_TRUE(uses_bvh(small, SceneLayout::kBvh));
+  Scene cover = load_scene(AFTERGLOW_SOURCE_DIR "/scenes/cover.json");
+  EXPECT_GT(cover.spheres.size(), gpu::kMaxSpheres);
+  EXPECT_GT(cover.materials.size(), gpu::kMaxMaterials);
+  EXPECT_TRUE(uses_bvh(cover, SceneLayout::kAuto));
+  EXPECT_THROW(uses_bvh(cover, SceneLayout::kBlock), InputError);
+}
+
+// 64 lights (four times the uniform block's): light sampling and the
+// paper's tracer estimate the same image.
+TEST(Bvh, SixtyFourLightsSampledAsTheyShine) {
+  Scene scene = parse_scene(sphere_field_json(40, 5, 8, 64), "lights.json");
+  double mean[2];
+  for (int ls = 0; ls < 2; ++ls) {
+    RenderSettings s = make_settings(32, 18, 2048, 8);
+    s.light_sampling = ls == 1;
+    FrameImages img = render_frame(scene, s);
+    mean[ls] = 0;
+    for (int c = 0; c < 3; ++c) mean[ls] += mean_channel(img, c, 0, 0, 32, 18) / 3;
+  }
+  EXPECT_NEAR(mean[1] / mean[0], 1.0, 0.03) << "with light sampling " << mean[1] << ", without " << mean[0];
+}
+
+// 10^5 spheres load, build and render.
+TEST(Bvh, HundredThousandSpheresLoadAndRender) {
+  const std::string json = sphere_field_json(100000, 9, 50, 2);
+  const auto t0 = std::chrono::steady_clock::now();
+  Scene scene = parse_scene(json, "field.json");
+  const double load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(scene.spheres.size(), 100002u);
+  RenderSettings s = make_settings(48, 27, 2, 8);
+  FrameImages img = render_frame(scene, s);
+  double sum = 0;
+  size_t hit = 0;
+  for (size_t i = 0; i < img.colour.size(); i += 4) {
+    ASSERT_TRUE(std::isfinite(img.colour[i]) && std::isfinite(img.colour[i + 1]) && std::isfinite(img.colour[i + 2]));
+    sum += img.colour[i];
+  }
+  for (float d : img.distance) hit += std::isfinite(d);
+  EXPECT_GT(sum, 0.0);
+  EXPECT_GT(hit, img.distance.size() / 2) << "the field and the ground fill most of the view";
+  std::printf("10^5 spheres: parsed in %.2f s\n", load_s);
+}
+
+}  // namespace
+}  // namespace ag::test
