@@ -3,7 +3,8 @@
 
 Skips (exit 77) where Mitsuba is not installed. Otherwise: the paper scene and
 its absorbing variant converge to the same image in both renderers (8x8 block
-means within 4 %, the whole image within 1 %), with light sampling on and off;
+means within 4 %, the whole image within 1 %), with light sampling on and off,
+and so does the cover scene (tools/make_cover.py --fuzz-zero, through the BVH);
 a scene Mitsuba cannot express is refused with exit 2 and one line naming the
 file and the field, and nothing is written.
 """
@@ -34,9 +35,15 @@ def blocks(x, b=8):
     return x[:h, :w].reshape(h // b, b, w // b, b, 3).mean(axis=(1, 3))
 
 
+# The cover scene (its metals without fuzz, which Mitsuba has no equivalent for), through our BVH.
+cover = os.path.join(work, "cover-fuzz0.json")
+subprocess.run([sys.executable, os.path.join(root, "tools", "make_cover.py"), "--fuzz-zero", cover], check=True,
+               stderr=subprocess.DEVNULL)
+
 # Without light sampling the caustics and the light come from rare paths: 4x the samples.
-for scene, lights, spp in (("paper", "on", 4096), ("paper", "off", 16384), ("paper-tinted", "on", 4096)):
-    path = os.path.join(root, "scenes", scene + ".json")
+for scene, lights, spp in (("paper", "on", 4096), ("paper", "off", 16384), ("paper-tinted", "on", 4096),
+                           ("cover-fuzz0", "on", 4096)):
+    path = cover if scene == "cover-fuzz0" else os.path.join(root, "scenes", scene + ".json")
     ours, peer = os.path.join(work, "a.exr"), os.path.join(work, "m.exr")
     subprocess.run([binary, "render", path, "--size", "48x32", "--spp", str(spp), "--light-sampling", lights,
                     "--out", ours], check=True, stdout=subprocess.DEVNULL)

@@ -139,5 +139,41 @@ TEST(SceneFeatures, UnusedMaterialsDoNotCount) {
   EXPECT_EQ(scene_features(s) & gpu::kFeatureMetal, 0u);
 }
 
+// Past the limits: the field, and for spheres and materials the memory the
+// scene would need (a real 2^25-sphere file would be gigabytes of JSON, so the
+// counts go to the check the loader applies).
+TEST(SceneLoader, CountsPastTheLimitsNameTheFieldAndTheMemory) {
+  try {
+    check_scene_counts("big.json", 40000000, 1, 10, 1);
+    ADD_FAILURE() << "no error for 4e7 spheres";
+  } catch (const InputError& e) {
+    std::string msg = e.what();
+    EXPECT_EQ(msg.rfind("big.json: objects: 40000000 spheres would need about 5.1 GiB", 0), 0u) << msg;
+  }
+  try {
+    check_scene_counts("big.json", 10, 1, 20000000, 1);
+    ADD_FAILURE() << "no error for 2e7 materials";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("big.json: materials: 20000000 materials would need about 1.8 GiB"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_NO_THROW(check_scene_counts("ok.json", kMaxSceneSpheres, 16, kMaxSceneMaterials, kMaxSceneLights));
+}
+
+// 257 lights and 17 planes in a real file.
+TEST(SceneLoader, TooManyLightsOrPlanes) {
+  std::string lights;
+  for (int i = 0; i < 257; ++i)
+    lights += std::string(i ? ", " : "") + R"({"type": "sphere", "center": [0, 3, 1], "radius": 0.1, "radiance": [1, 1, 1]})";
+  expect_error(replaced(R"("lights": [{"type": "sphere", "center": [0, 3, 1], "radius": 0.5, "radiance": [20, 20, 20]}])",
+                        "\"lights\": [" + lights + "]"),
+               {"lights", "at most 256"});
+  std::string planes;
+  for (int i = 0; i < 17; ++i)
+    planes += R"({"type": "plane", "normal": [0, 1, 0], "offset": 0, "material": "s"}, )";
+  expect_error(replaced(R"("objects": [)", "\"objects\": [" + planes), {"objects", "at most 16 planes"});
+}
+
 }  // namespace
 }  // namespace ag

@@ -37,34 +37,6 @@ import report  # noqa: E402
 TRACK = 5  # frames a revealed pixel is followed, the frame it appears included
 
 
-def revealed_mask(scene, pose, prev, w, h):
-    """Pixels whose first hit was hidden from, or outside the view of, the previous camera."""
-    d = report.camera_rays(pose, w, h)
-    t, cls = report.first_hits(scene, pose["position"], d)
-    hit = np.isfinite(t)
-    p = pose["position"] + np.where(hit[..., None], t[..., None], 0.0) * d
-    to = p - prev["position"]
-    dist = np.linalg.norm(to, axis=-1)
-    d_old = to / np.maximum(dist, 1e-30)[..., None]
-    t_old, _ = report.first_hits(scene, prev["position"], d_old)
-    hidden = t_old < dist * (1 - 1e-4)
-    # Outside the previous view: project onto the old camera's image plane.
-    f = report.normalize(prev["look_at"] - prev["position"])
-    r = report.normalize(np.cross(f, prev["up"]))
-    u = np.cross(r, f)
-    hh = np.tan(np.radians(prev["vfov"]) / 2)
-    hw = hh * w / h
-    z = d_old @ f
-    x = (d_old @ r) / np.maximum(z, 1e-30)
-    y = (d_old @ u) / np.maximum(z, 1e-30)
-    outside = (z <= 0) | (np.abs(x) > hw) | (np.abs(y) > hh)
-    return hit & (hidden | outside)
-
-
-def clipped_error(rgb, ref):
-    return np.minimum(1.0, ((rgb - ref) ** 2 / (ref * ref + 0.01)).mean(-1))
-
-
 def run_sequence(engine, scene_path, path, frames, size, args, seed=1):
     out = os.path.join(engine.work, "seq")
     os.makedirs(out, exist_ok=True)
@@ -140,7 +112,7 @@ def main():
         first = range(a.from_frame, a.from_frame + 5)
         refs = {i: engine.reference(scene_path, poses[i], a.size, a.ref_spp, depth, 1000003, "on")
                 for i in range(a.from_frame, frames)}
-        masks = {i: revealed_mask(scene, poses[i], poses[i - 1], w, h) for i in first}
+        masks = {i: report.revealed_mask(scene, poses[i], poses[i - 1], w, h) for i in first}
         none_err = none_rays = none_px = None
         for name, args in variants:
             err = {i: 0.0 for i in range(a.from_frame, frames)}
@@ -148,7 +120,7 @@ def main():
             for seed in range(a.seeds, 0, -1):  # seed 1 last: its images give the masks below
                 images = run_sequence(engine, scene_path, path, frames, a.size, args, seed)
                 for i in err:
-                    err[i] = err[i] + clipped_error(images[i][0], refs[i]) / a.seeds
+                    err[i] = err[i] + report.clipped_error(images[i][0], refs[i]) / a.seeds
                     whole += report.metrics(images[i][0], refs[i], None)[0] / (a.seeds * len(err))
             none_px = none_px if none_px is not None else err
             if a.per_frame and name != "none":

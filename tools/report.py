@@ -38,6 +38,7 @@ except ImportError:  # optional
     flip = None
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+RECOVERY_TRACK = 5  # frames a revealed pixel is followed in the recovery figure, the frame it appears included
 # The binary's default reprojection: through specular chains, with extra samples for lost history.
 DEFAULT_VARIANT = "chain+extra4"
 
@@ -142,6 +143,34 @@ def first_hit_classes(scene, pose, w, h):
 
 # ----------------------------------------------------------------------------
 # Images and metrics.
+
+
+def revealed_mask(scene, pose, prev, w, h):
+    """Pixels whose first hit was hidden from, or outside the view of, the previous camera."""
+    d = camera_rays(pose, w, h)
+    t, cls = first_hits(scene, pose["position"], d)
+    hit = np.isfinite(t)
+    p = pose["position"] + np.where(hit[..., None], t[..., None], 0.0) * d
+    to = p - prev["position"]
+    dist = np.linalg.norm(to, axis=-1)
+    d_old = to / np.maximum(dist, 1e-30)[..., None]
+    t_old, _ = first_hits(scene, prev["position"], d_old)
+    hidden = t_old < dist * (1 - 1e-4)
+    # Outside the previous view: project onto the old camera's image plane.
+    f = normalize(prev["look_at"] - prev["position"])
+    r = normalize(np.cross(f, prev["up"]))
+    u = np.cross(r, f)
+    hh = np.tan(np.radians(prev["vfov"]) / 2)
+    hw = hh * w / h
+    z = d_old @ f
+    x = (d_old @ r) / np.maximum(z, 1e-30)
+    y = (d_old @ u) / np.maximum(z, 1e-30)
+    outside = (z <= 0) | (np.abs(x) > hw) | (np.abs(y) > hh)
+    return hit & (hidden | outside)
+
+
+def clipped_error(rgb, ref):
+    return np.minimum(1.0, ((rgb - ref) ** 2 / (ref * ref + 0.01)).mean(-1))
 
 
 def read_exr(path):
@@ -295,12 +324,19 @@ def run_report(a):
             refs = [engine.reference(scene_path, poses[min(i, distinct - 1)], a.size, a.ref_spp, max_depth, 1000003)
                     for i in range(distinct)]
             classes = [first_hit_classes(scene, poses[min(i, distinct - 1)], w, h) for i in range(distinct)]
+            # Pixels newly revealed in frame i (a CPU ray cast against the pose before), the same for
+            # every variant, followed for RECOVERY_TRACK frames: the recovery figure's population.
+            reveal = range(max(1, a.frames // 4), a.frames - RECOVERY_TRACK + 1) if path != "static" else range(0)
+            revealed = {i: revealed_mask(scene, poses[i], poses[i - 1], w, h) for i in reveal}
             print("%s %s: references ready (%d rendered so far, %.0f s)" % (
                 scene_name, path, engine.references_rendered, engine.reference_seconds), flush=True)
             for lights, spp, mode, alpha, variant in configs:
                 images, ms, device, _ = engine.sequence(scene_path, path, a.frames, a.size, spp, mode,
                                                         alpha, 1, lights, variant)
-                age = None  # frames since each pixel's history was last rejected (1: this frame)
+                track = (mode == "reproject" and variant in a.recovery_variants and alpha == a.alphas[-1]
+                         and spp == 1 and lights == a.lights[0] and path in a.paths and revealed)
+                errs = {}  # clipped per-pixel error of each frame, for the recovery
+                converged = []
                 for i, (rgb, mask, count) in enumerate(images):
                     ref = refs[min(i, distinct - 1)]
                     cls = classes[min(i, distinct - 1)]
@@ -317,20 +353,21 @@ def run_report(a):
                         "relmse_diffuse": rel_d, "relmse_specular": rel_s, "relmse_rejected": rel_r,
                         "rejected_fraction": float(rejected.mean()) if rejected is not None else float("nan"),
                     })
-                    # Recovery of disoccluded pixels: error against the age of their history, counted
-                    # in frames at the pixel (the count of frames in the history is not an age once
-                    # extra samples add fractions of frames to it).
-                    if mask is not None:
-                        age = np.ones(mask.shape, dtype=np.int32) if age is None else np.where(mask < 0.5, 1, age + 1)
-                    if (mode == "reproject" and variant in a.recovery_variants and alpha == a.alphas[-1]
-                            and spp == 1 and age is not None and i > 0 and path != "static"
-                            and lights == a.lights[0] and path in a.paths):
-                        rel = ((rgb - ref) ** 2 / (ref * ref + 0.01)).mean(-1)
-                        rec = recovery.setdefault((scene_name, path, variant), {})
-                        for k in range(1, i + 1):
-                            sel = age == k
-                            if sel.sum() >= 20:  # enough pixels for a mean
-                                rec.setdefault(k, []).append(float(rel[sel].mean()))
+                    if track:
+                        errs[i] = clipped_error(rgb, ref)
+                        if i >= a.frames // 2 and count is not None and (count >= 10).any():
+                            converged.append(float(errs[i][count >= 10].mean()))
+                if track:
+                    # Recovery of the revealed pixels: their error at age k (1: the frame they appear), at
+                    # the same screen pixels, clipped per pixel at 1 so that one firefly does not decide;
+                    # key 0 holds the converged error (pixels with 10 frames of history or more, second half).
+                    rec = recovery.setdefault((scene_name, path, variant), {})
+                    for i, m in revealed.items():
+                        if m.sum() >= 5:
+                            for k in range(RECOVERY_TRACK):
+                                rec.setdefault(k + 1, []).append(float(errs[i + k][m].mean()))
+                    if converged:
+                        rec[0] = converged
                 print("  %s %s light sampling %s spp %d %s%s alpha %s: relMSE (last frame) %.4g, %.2f ms/frame" % (
                     scene_name, path, lights, spp, mode, "" if variant == "-" else " " + variant, alpha,
                     rows[-1]["relmse"], np.median(ms)), flush=True)
@@ -447,12 +484,12 @@ def make_plots(a, rows, summary, recovery):
     if recovery:
         fig, ax = plt.subplots(figsize=(5.5, 3.8))
         for (scene, path, variant), rec in recovery.items():
-            ages = sorted(rec)
+            ages = sorted(k for k in rec if k > 0)
             ax.semilogy(ages, [np.mean(rec[k]) for k in ages], marker=".", linestyle="--" if "extra" in variant else "-",
                         label="%s %s %s" % (scene, path, variant))
-        ax.set_xlabel("frames accumulated since the history was rejected")
-        ax.set_ylabel("relMSE of those pixels")
-        ax.set_title("Recovery of disoccluded pixels (reproject, 1 spp, alpha %s; dashed: extra samples)" % a.alphas[-1],
+        ax.set_xlabel("frames since the pixels were revealed (1: the frame they appear)")
+        ax.set_ylabel("relMSE of those pixels, clipped at 1 per pixel")
+        ax.set_title("Recovery of revealed pixels (reproject, 1 spp, alpha %s; dashed: extra samples)" % a.alphas[-1],
                      fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
@@ -638,25 +675,20 @@ def write_markdown(a, summary, recovery, device, total, engine, figures):
                         scene, path, fmt(100 * rp["rejected_fraction"], 2), fmt(rp["rejected"]), fmt(rp["relmse"]),
                         fmt(no["relmse"])))
         for (sc, path, variant), rec in recovery.items():
-            if sc != scene or len(rec) < 3:
+            ages = sorted(k for k in rec if k > 0)
+            if sc != scene or len(ages) < 2 or 0 not in rec:
                 continue
-            how = "reproject `%s`" % variant
-            ages = sorted(rec)
             curve = {k: float(np.mean(rec[k])) for k in ages}
-            steady = curve[ages[-1]]
-            first = curve[ages[0]]
-            if first > 2 * steady:
-                within = next(k for k in ages if curve[k] <= 2 * steady)
-                answers.append(
-                    "- **%s, recovery after disocclusion under `%s`** (%s, 1 spp, alpha %s, figure "
-                    "`recovery.png`): pixels whose history was rejected have relMSE %s on their first frame; it "
-                    "falls to within 2x of the %s of pixels with %d frames of history after %d frames." % (
-                        scene, path, how, a.alphas[-1], fmt(first), fmt(steady), ages[-1], within))
-            else:
-                answers.append(
-                    "- **%s, recovery after disocclusion under `%s`** (%s): the rejected pixels (relMSE %s on their "
-                    "first frame) are no noisier than those with %d frames of history (%s): they recover at once, "
-                    "or are too few to measure a recovery." % (scene, path, how, fmt(first), ages[-1], fmt(steady)))
+            steady = float(np.mean(rec[0]))
+            within = next((k for k in ages if curve[k] <= 2 * steady), None)
+            answers.append(
+                "- **%s, recovery of revealed pixels under `%s`** (reproject `%s`, 1 spp, alpha %s, figure "
+                "`recovery.png`): the pixels a CPU ray cast finds newly revealed have relMSE %s (clipped at 1 per "
+                "pixel) in the frame they appear, %s of the %s of pixels with 10 frames of history or more; %s." % (
+                    scene, path, variant, a.alphas[-1], fmt(curve[ages[0]]),
+                    "%.1fx" % (curve[ages[0]] / steady) if steady > 0 else "-", fmt(steady),
+                    ("within 2x of it at age %d (1: the frame they appear)" % within) if within else
+                    "not within 2x of it in %d frames" % ages[-1]))
         if "on" in a.lights and "off" in a.lights:
             for path in a.paths:
                 for mode, alpha in (("none", "-"), ("reproject", a.alphas[-1])):

@@ -301,24 +301,28 @@ Scene parse_scene(const std::string& text, const std::string& path) {
     }
   }
 
-  // A small scene lives in one uniform block, a large one in storage buffers
-  // with a BVH (render/scene_buffers.h); planes are always in the block.
-  if (s.spheres.size() > kMaxSceneSpheres)
-    r.fail("objects", std::to_string(s.spheres.size()) + " spheres would need about " +
-                          gib(double(s.spheres.size()) * kBytesPerSphere) + " for the scene and its BVH; at most " +
-                          std::to_string(kMaxSceneSpheres) + ", lights included");
-  if (s.planes.size() > gpu::kMaxPlanes) r.fail("objects", "at most " + std::to_string(gpu::kMaxPlanes) + " planes");
-  size_t lights = root.contains("lights") ? root["lights"].size() : 0;
-  // Light sampling chooses among them in a loop the pipeline unrolls.
-  if (lights > kMaxSceneLights) r.fail("lights", "at most " + std::to_string(kMaxSceneLights) + " lights");
-  if (s.materials.size() > kMaxSceneMaterials)
-    r.fail("materials", std::to_string(s.materials.size()) + " materials would need about " +
-                            gib(double(s.materials.size()) * sizeof(gpu::Material)) + "; at most " +
-                            std::to_string(kMaxSceneMaterials) + ", one per light included");
+  check_scene_counts(path, s.spheres.size(), s.planes.size(), s.materials.size(),
+                     root.contains("lights") ? root["lights"].size() : 0);
 
   s.sky = read_sky(r, r.required(root, "", "sky"));
   if (root.contains("render")) s.render = read_render(r, root["render"]);
   return s;
+}
+
+void check_scene_counts(const std::string& path, size_t spheres, size_t planes, size_t materials, size_t lights) {
+  Reader r{path};
+  // A small scene lives in one uniform block, a large one in storage buffers
+  // with a BVH (render/scene_buffers.h); planes are always in the block.
+  if (spheres > kMaxSceneSpheres)
+    r.fail("objects", std::to_string(spheres) + " spheres would need about " + gib(double(spheres) * kBytesPerSphere) +
+                          " for the scene and its BVH; at most " + std::to_string(kMaxSceneSpheres) + ", lights included");
+  if (planes > gpu::kMaxPlanes) r.fail("objects", "at most " + std::to_string(gpu::kMaxPlanes) + " planes");
+  // Light sampling chooses among them in a loop the pipeline unrolls.
+  if (lights > kMaxSceneLights) r.fail("lights", "at most " + std::to_string(kMaxSceneLights) + " lights");
+  if (materials > kMaxSceneMaterials)
+    r.fail("materials", std::to_string(materials) + " materials would need about " +
+                            gib(double(materials) * sizeof(gpu::Material)) + "; at most " +
+                            std::to_string(kMaxSceneMaterials) + ", one per light included");
 }
 
 Scene load_scene(const std::string& path) {

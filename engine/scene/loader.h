@@ -3,6 +3,7 @@
 // wrong", or "FILE:LINE:COL: malformed JSON: ..." for syntax errors.
 #pragma once
 
+#include <cstddef>
 #include <string>
 
 #include "scene/scene.h"
@@ -18,6 +19,9 @@ inline constexpr size_t kMaxSceneLights = 256;
 inline constexpr double kBytesPerSphere = 32 + 64 + 40;
 
 Scene load_scene(const std::string& path);
+// The limits above, as the loader applies them after reading: an InputError
+// "path: field: what", with the memory for a count past them.
+void check_scene_counts(const std::string& path, size_t spheres, size_t planes, size_t materials, size_t lights);
 Scene parse_scene(const std::string& text, const std::string& path_for_messages);
 
 }  // namespace ag
