@@ -60,10 +60,11 @@ def cover(rng, fuzz_zero):
 
 
 def field(rng, n):
-    """n small spheres on the ground, in a square whose density is the cover's, with 64 materials."""
+    """n small spheres on the ground, in a square whose density is the cover's, with 63 materials (and the
+    ground's: the uniform block's 64, so that small fields can take either layout)."""
     side = math.sqrt(n) * 1.0  # the cover has about one sphere per unit square
     materials = {"ground": {"diffuse": {"albedo": [0.5, 0.5, 0.5]}}}
-    for k in range(64):
+    for k in range(63):
         if k % 8 == 7:
             materials["m%d" % k] = {"metal": {"albedo": [0.8, 0.8, 0.8], "fuzz": 0}}
         else:
@@ -72,7 +73,7 @@ def field(rng, n):
     for _ in range(n - 1):
         x, z = (rng.random() - 0.5) * side, (rng.random() - 0.5) * side
         objects.append({"type": "sphere", "center": [round(x, 4), 0.2, round(z, 4)], "radius": 0.2,
-                        "material": "m%d" % rng.randrange(64)})
+                        "material": "m%d" % rng.randrange(63)})
     return {"description": "%d spheres on the ground, for the BVH (tools/make_cover.py --field %d)." % (n, n),
             "camera": {"position": [13, 2, 3], "look_at": [0, 0, 0], "up": [0, 1, 0], "vfov": 20},
             "materials": materials, "objects": objects,
