@@ -47,10 +47,13 @@ float intersect_box(BvhNode n, vec3 o, vec3 inv_d, float t_max) {
 }
 
 // The nearest sphere through the BVH (a large scene): children are tested
-// from their parent, the nearer visited first and the other pushed with its
-// entry distance, skipped when popped behind the nearest hit so far. The same
-// traversal on the CPU is engine/scene/bvh.cpp's, which the tests compare with
-// brute force.
+// from their parent, the nearer visited next and the other pushed with its
+// entry distance, skipped when popped behind the nearest hit so far. One loop
+// that does one node a turn, its leaf's spheres unrolled: llvmpipe runs a loop
+// until its last lane is done, so nested loops (a leaf's spheres, the pops)
+// would keep every lane waiting for the slowest at each level. The same
+// closest hits as brute force on the CPU (engine/scene/bvh.cpp, tested) and on
+// the device (the two layouts give the same bytes, tested).
 void closest_sphere_bvh(vec3 o, vec3 d, inout float best_t, inout vec4 best_cr, inout uint best_material,
                         inout uint best_object) {
   vec3 inv_d = 1.0 / d;
@@ -58,53 +61,93 @@ void closest_sphere_bvh(vec3 o, vec3 d, inout float best_t, inout vec4 best_cr, 
   float stack_t[kBvhMaxDepth];
   uint sp = 0u;
   uint idx = 0u;
-  if (intersect_box(bvh_nodes[0], o, inv_d, best_t) == kInfinity) return;
+  float t_idx = intersect_box(bvh_nodes[0], o, inv_d, best_t);  // the entry distance of node idx
   while (true) {
-    BvhNode n = bvh_nodes[idx];
-    uint first = floatBitsToUint(n.lo.w), count = floatBitsToUint(n.hi.w);
-    if (count > 0u) {
-      for (uint k = first; k < first + count; ++k) {
-        vec4 cr = scene_spheres[k].center_radius;
-        float t = intersect_sphere(o, d, cr.xyz, cr.w, 0.0, best_t);
-        if (t < best_t) {
-          best_t = t;
-          best_cr = cr;
-          best_material = scene_spheres[k].material;
-          best_object = k + 1u;
+    if (t_idx < best_t) {
+      BvhNode n = bvh_nodes[idx];
+      uint first = floatBitsToUint(n.lo.w), count = floatBitsToUint(n.hi.w);
+      if (count > 0u) {
+        for (uint j = 0u; j < kBvhLeafSize; ++j) {
+          if (j < count) {
+            uint k = first + j;
+            vec4 cr = scene_spheres[k].center_radius;
+            float t = intersect_sphere(o, d, cr.xyz, cr.w, 0.0, best_t);
+            if (t < best_t) {
+              best_t = t;
+              best_cr = cr;
+              best_material = scene_spheres[k].material;
+              best_object = k + 1u;
+            }
+          }
+        }
+      } else {
+        float ta = intersect_box(bvh_nodes[first], o, inv_d, best_t);
+        float tb = intersect_box(bvh_nodes[first + 1u], o, inv_d, best_t);
+        uint a = first, b = first + 1u;
+        if (tb < ta) {
+          float tt = ta;
+          ta = tb;
+          tb = tt;
+          a = first + 1u;
+          b = first;
+        }
+        if (ta != kInfinity) {
+          if (tb != kInfinity) {
+            stack[sp] = b;
+            stack_t[sp] = tb;
+            ++sp;
+          }
+          idx = a;
+          t_idx = ta;
+          continue;
         }
       }
-    } else {
-      float ta = intersect_box(bvh_nodes[first], o, inv_d, best_t);
-      float tb = intersect_box(bvh_nodes[first + 1u], o, inv_d, best_t);
-      uint a = first, b = first + 1u;
-      if (tb < ta) {
-        float tt = ta;
-        ta = tb;
-        tb = tt;
-        a = first + 1u;
-        b = first;
-      }
-      if (ta != kInfinity) {
-        if (tb != kInfinity) {
-          stack[sp] = b;
-          stack_t[sp] = tb;
-          ++sp;
-        }
-        idx = a;
-        continue;
-      }
     }
-    bool found = false;
-    while (sp > 0u) {
-      --sp;
-      if (stack_t[sp] < best_t) {
-        idx = stack[sp];
-        found = true;
-        break;
-      }
-    }
-    if (!found) break;
+    if (sp == 0u) break;
+    --sp;
+    idx = stack[sp];
+    t_idx = stack_t[sp];
   }
+}
+
+// Whether any sphere lies along the ray before t_max: closest_sphere_bvh's
+// traversal without the ordering, stopping at the first hit.
+bool sphere_blocks_bvh(vec3 o, vec3 d, float t_max) {
+  vec3 inv_d = 1.0 / d;
+  uint stack[kBvhMaxDepth];
+  uint sp = 0u;
+  uint idx = 0u;
+  bool visit = intersect_box(bvh_nodes[0], o, inv_d, t_max) != kInfinity;
+  while (true) {
+    if (visit) {
+      BvhNode n = bvh_nodes[idx];
+      uint first = floatBitsToUint(n.lo.w), count = floatBitsToUint(n.hi.w);
+      if (count > 0u) {
+        for (uint j = 0u; j < kBvhLeafSize; ++j) {
+          if (j < count) {
+            vec4 cr = scene_spheres[first + j].center_radius;
+            if (intersect_sphere(o, d, cr.xyz, cr.w, 0.0, t_max) != kInfinity) return true;
+          }
+        }
+      } else {
+        bool a = intersect_box(bvh_nodes[first], o, inv_d, t_max) != kInfinity;
+        bool b = intersect_box(bvh_nodes[first + 1u], o, inv_d, t_max) != kInfinity;
+        if (a || b) {
+          if (a && b) {
+            stack[sp] = first + 1u;
+            ++sp;
+          }
+          idx = a ? first : first + 1u;
+          continue;
+        }
+      }
+    }
+    if (sp == 0u) break;
+    --sp;
+    idx = stack[sp];
+    visit = true;
+  }
+  return false;
 }
 
 // Nearest hit along the ray; false for the sky. The winning object's data is
@@ -157,6 +200,26 @@ bool closest_hit(vec3 o, vec3 d, out Hit h) {
   h.scale = plane ? max(abs(best_cr.w), max_p)
                   : max(max(abs(best_cr.x), abs(best_cr.y)), abs(best_cr.z)) + best_cr.w;
   return true;
+}
+
+// Whether the shadow ray from o reaches light li before anything else. A
+// small scene asks for the closest hit (its loop over every sphere has no
+// early exit to gain); a large one stops at the first sphere or plane that
+// blocks the segment to the light (the light's own hit, at exactly t_light,
+// is not nearer than itself), which gives the same answer.
+bool light_visible(vec3 o, vec3 d, uint li) {
+  Light l = light_at(li);
+  if (!kLargeScene) {
+    Hit sh;
+    return closest_hit(o, d, sh) && sh.material == l.material;
+  }
+  float t_light = intersect_sphere(o, d, l.center_radius.xyz, l.center_radius.w, 0.0, kInfinity);
+  if (t_light == kInfinity) return false;
+  for (uint i = 0u; i < kPlaneCount; ++i) {
+    vec4 nd = scene.planes[i].normal_offset;
+    if (intersect_plane(o, d, nd.xyz, nd.w, 0.0, t_light) != kInfinity) return false;
+  }
+  return !sphere_blocks_bvh(o, d, t_light);
 }
 
 // Start the next segment a few ulps off the surface, on the side it leaves to,
@@ -286,10 +349,9 @@ vec3 trace_path(vec3 o, vec3 d, inout uint rng, out Hit first, out bool first_va
         LightSample ls = sample_light(h.p, rng);
         float cos_l = dot(n, ls.dir);
         if (ls.valid && cos_l > 0.0) {
-          Hit sh;
           count_ray(kRayCountShadow);
           // Anything in between, glass included, blocks it (no caustics by light sampling).
-          if (closest_hit(spawn_origin(h, n, ls.dir), ls.dir, sh) && sh.material == light_at(ls.light).material) {
+          if (light_visible(spawn_origin(h, n, ls.dir), ls.dir, ls.light)) {
             float w = power_heuristic(ls.pdf, cos_l / kPi);
             radiance += throughput * (albedo / kPi) * light_at(ls.light).radiance_prob.rgb * cos_l * w / ls.pdf;
           }

@@ -24,7 +24,7 @@ gtest_discover_tests(test_render_analytic TEST_PREFIX "validation." DISCOVERY_TI
   PROPERTIES TIMEOUT 300 ENVIRONMENT "AFTERGLOW_TEST_VALIDATION=1")
 afterglow_test(test_bvh)
 # The BVH's storage buffers and their descriptors under synchronization validation.
-gtest_discover_tests(test_bvh TEST_PREFIX "validation." TEST_FILTER "Bvh.BothLayouts*" DISCOVERY_TIMEOUT 60
+gtest_discover_tests(test_bvh TEST_PREFIX "validation." TEST_FILTER "Bvh.BothLayouts*:Bvh.CoverSceneRenders" DISCOVERY_TIMEOUT 60
   PROPERTIES TIMEOUT 300 ENVIRONMENT "AFTERGLOW_TEST_VALIDATION=1")
 afterglow_test(test_scene_loader)
 afterglow_test(test_cli)

@@ -178,6 +178,28 @@ TEST(Bvh, SixtyFourLightsSampledAsTheyShine) {
   EXPECT_NEAR(mean[1] / mean[0], 1.0, 0.03) << "with light sampling " << mean[1] << ", without " << mean[0];
 }
 
+// The cover scene renders: finite, the sky where no sphere is, and the
+// three large spheres in the middle of the view.
+TEST(Bvh, CoverSceneRenders) {
+  Scene scene = load_scene(AFTERGLOW_SOURCE_DIR "/scenes/cover.json");
+  RenderSettings s = make_settings(64, 36, 16, 8);
+  FrameImages img = render_frame(scene, s);
+  size_t sky = 0, finite = 0;
+  for (size_t i = 0; i < img.distance.size(); ++i) {
+    sky += std::isinf(img.distance[i]);
+    finite += std::isfinite(img.colour[4 * i]) && std::isfinite(img.colour[4 * i + 1]) &&
+              std::isfinite(img.colour[4 * i + 2]);
+  }
+  EXPECT_EQ(finite, img.distance.size());
+  EXPECT_GT(sky, 0u) << "the sky above the horizon";
+  EXPECT_LT(sky, img.distance.size() / 3);
+  // The centre pixel sees the glass sphere at (0, 1, 0), 12.4 away, or a small one in front of it.
+  const float centre = img.distance[18 * 64 + 32];
+  EXPECT_GT(centre, 5.0f);
+  EXPECT_LT(centre, 12.5f);
+  EXPECT_GT(mean_channel(img, 2, 0, 0, 64, 36), 0.1) << "lit by the sky";
+}
+
 // 10^5 spheres load, build and render.
 TEST(Bvh, HundredThousandSpheresLoadAndRender) {
   const std::string json = sphere_field_json(100000, 9, 50, 2);
