@@ -43,7 +43,8 @@ def bench(exe, scene, common, variant):
         subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
         data = json.load(open(out.name))
     c = data["configs"][0]
-    return {k: c[k + "_ms"]["median"] for k in ("raytrace", "accumulate", "tonemap", "frame_wall")}, data
+    return {k: c[k + "_ms"]["median"] for k in ("raytrace", "accumulate", "tonemap", "extra", "frame_wall")
+            if k + "_ms" in c}, data
 
 
 def main():
@@ -83,7 +84,8 @@ def main():
         for v in args.variant:
             cells = []
             for st in stages:
-                runs = [t[st] for t in times[(s, v)]]
+                # A stage the variant does not run (extra without extra samples) has no time.
+                runs = [t.get(st, -1.0) for t in times[(s, v)]]
                 med = statistics.median(runs)
                 cells.append("-" if med < 0 else f"{med:.1f} ({min(runs):.1f})")
             first = statistics.median([t[stages[0]] for t in times[(s, v)]])
