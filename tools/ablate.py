@@ -12,7 +12,7 @@ build. The images of an ablated build are wrong by design: only its times mean
 anything.
 
     python3 tools/ablate.py --list
-    python3 tools/ablate.py --build-only /tmp/ablated --ablation extra-coverage-0.5   # a build for --bin
+    python3 tools/ablate.py --build-only /tmp/ablated --ablation extra-partial-full-count   # a build for --bin
     python3 tools/ablate.py --rounds 5 --ablation raytrace-no-store \\
         --ablation accumulate-no-history-store --ablation accumulate-no-count-store
 """
