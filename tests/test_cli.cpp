@@ -306,6 +306,54 @@ TEST_F(Cli, ResumeWithEveryFrameOnDiskRendersNothing) {
   EXPECT_EQ(fs::last_write_time(path("f_02.exr")), t0);
 }
 
+// A chunk of a sequence (--frame-range) whose pre-roll reaches frame 0 is
+// the unbroken run's frames, byte for byte; a short pre-roll is not (its
+// history starts later). A finished chunk leaves a marker last, and --resume
+// of the same range is then a no-op.
+TEST_F(Cli, FrameRangeChunksWithPrerollMatchTheUnbrokenRun) {
+  std::string scene = write("scene.json", kScene);
+  const std::string base = "render " + scene + " --size 32x18 --frames 12 --camera-path orbit:2 --accumulate reproject ";
+  ASSERT_EQ(run(base + "--out " + path("full_%02d.exr")).code, 0);
+  Result a = run(base + "--frame-range 0:5 --out " + path("c_%02d.exr"));
+  ASSERT_EQ(a.code, 0) << a.err;
+  // Farm managers overshoot the last chunk: B is clamped to the sequence.
+  Result b = run(base + "--frame-range 6:99 --preroll 6 --out " + path("c_%02d.exr"));
+  ASSERT_EQ(b.code, 0) << b.err;
+  for (int f = 0; f < 12; ++f) {
+    char n[32];
+    std::snprintf(n, sizeof(n), "%02d.exr", f);
+    EXPECT_EQ(slurp(path(std::string("c_") + n)), slurp(path(std::string("full_") + n))) << "frame " << f;
+  }
+  EXPECT_FALSE(fs::exists(path("c_12.exr")));
+  // Chunk 1 with a pre-roll of 2 starts its history at frame 4, and writes only 6..11.
+  ASSERT_EQ(run(base + "--frame-range 6:11 --preroll 2 --out " + path("s_%02d.exr")).code, 0);
+  EXPECT_FALSE(fs::exists(path("s_05.exr")));
+  EXPECT_NE(slurp(path("s_06.exr")), slurp(path("full_06.exr")));
+  // The marker, and --resume of the same range.
+  const std::string marker = path(".c_%02d.exr.done-6-11.json");
+  ASSERT_TRUE(fs::exists(marker));
+  auto m = nlohmann::json::parse(slurp(marker));
+  EXPECT_EQ(m["frame_range"], nlohmann::json::array({6, 11}));
+  EXPECT_EQ(m["preroll"], 6);
+  auto t0 = fs::last_write_time(path("c_11.exr"));
+  Result again = run(base + "--frame-range 6:11 --preroll 6 --resume --out " + path("c_%02d.exr"));
+  EXPECT_EQ(again.code, 0) << again.err;
+  EXPECT_NE(again.err.find("are done"), std::string::npos) << again.err;
+  EXPECT_EQ(fs::last_write_time(path("c_11.exr")), t0);
+  // A chunk wholly past the end renders nothing and succeeds.
+  Result past = run(base + "--frame-range 40:50 --out " + path("p_%02d.exr"));
+  EXPECT_EQ(past.code, 0) << past.err;
+  EXPECT_NE(past.err.find("nothing to render"), std::string::npos) << past.err;
+}
+
+TEST_F(Cli, BadFrameRangeFlags) {
+  std::string scene = write("scene.json", kScene);
+  expect_bad_input("render " + scene + " --frames 12 --frame-range 5:2 --out " + path("f_%02d.exr"), {"--frame-range"});
+  expect_bad_input("render " + scene + " --frames 12 --frame-range 5 --out " + path("f_%02d.exr"), {"--frame-range"});
+  expect_bad_input("render " + scene + " --frames 12 --frame-range a:b --out " + path("f_%02d.exr"), {"--frame-range"});
+  expect_bad_input("render " + scene + " --frames 12 --preroll 3 --out " + path("f_%02d.exr"), {"--preroll"});
+}
+
 TEST_F(Cli, BadCameraPathFiles) {
   std::string scene = write("scene.json", kScene);
   const char* pose = R"({"position": [0, 1, 4], "look_at": [0, 0.5, 0], "up": [0, 1, 0], "vfov": 40})";

@@ -1,6 +1,7 @@
 #include "cli_common.h"
 
 #include <cstdio>
+#include <new>
 #include <regex>
 
 #include "util/error.h"
@@ -35,6 +36,12 @@ int run_guarded(const std::function<int()>& body) {
   } catch (const DeviceError& e) {
     std::fprintf(stderr, "afterglow: %s\n", e.what());
     return kExitNoDevice;
+  } catch (const TransientError& e) {
+    std::fprintf(stderr, "afterglow: %s (transient: worth a retry)\n", e.what());
+    return kExitTransient;
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "afterglow: out of memory (transient: worth a retry)\n");
+    return kExitTransient;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "afterglow: %s\n", e.what());
     return kExitFailure;

@@ -1,6 +1,7 @@
 // afterglow render SCENE: a headless batch render, one frame or a sequence,
 // to EXR and/or PNG.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -22,6 +23,8 @@ struct RenderCommand {
   std::vector<std::string> outputs;
   bool stats = false;
   bool resume = false;
+  std::string frame_range;  // "A:B", inclusive absolute frames (empty: the whole sequence)
+  int preroll = -1;         // frames rendered unwritten before A; -1: from the blend (default_preroll)
   bool layers = false;
   std::string frame_log;
 };
@@ -76,12 +79,46 @@ void write_frame_log(const std::string& path, const vk::Context& ctx, const Job&
   });
 }
 
-// With --resume, the first frame whose outputs are not all on disk.
-uint32_t first_missing_frame(const RenderCommand& c, uint32_t frames) {
-  for (uint32_t f = 0; f < frames; ++f)
+// With --resume, the first frame in [first, last] whose outputs are not all on disk (last + 1: none).
+uint32_t first_missing_frame(const RenderCommand& c, uint32_t first, uint32_t last) {
+  for (uint32_t f = first; f <= last; ++f)
     for (const auto& out : c.outputs)
       if (!std::filesystem::exists(frame_name(out, f))) return f;
-  return frames;
+  return last + 1;
+}
+
+// The pre-roll that brings a chunk's history within eps of an unbroken run's:
+// with a blend weight alpha, what the history lacks shrinks by (1 - alpha) a
+// frame, so N = ceil(ln eps / ln(1 - alpha)). Auto alpha moves at its floor.
+uint32_t default_preroll(const RenderSettings& s) {
+  if (s.accumulate == gpu::kAccumNone) return 0;
+  const double a = s.alpha > 0.0f ? s.alpha : s.alpha_floor;
+  if (a >= 1.0) return 0;
+  return uint32_t(std::ceil(std::log(0.01) / std::log(1.0 - a)));
+}
+
+// "A:B" with 0 <= A <= B.
+std::pair<uint32_t, uint32_t> parse_frame_range(const std::string& v) {
+  const auto colon = v.find(':');
+  auto number = [&](const std::string& t) {
+    if (t.empty() || t.find_first_not_of("0123456789") != std::string::npos || t.size() > 9)
+      throw InputError("--frame-range: expected A:B, two frame numbers with A <= B, got \"" + v + "\"");
+    return uint32_t(std::stoul(t));
+  };
+  if (colon == std::string::npos) number("");
+  const uint32_t a = number(v.substr(0, colon)), b = number(v.substr(colon + 1));
+  if (a > b) throw InputError("--frame-range: A must not be after B, got \"" + v + "\"");
+  return {a, b};
+}
+
+// A finished chunk's marker beside its first output (named after that output's
+// pattern, so that two sequences in one folder keep theirs apart): its range,
+// pre-roll and the version that rendered it, written last.
+std::string done_marker(const RenderCommand& c, uint32_t a, uint32_t b) {
+  const std::filesystem::path out(c.outputs[0]);
+  return (out.parent_path() /
+          ("." + out.filename().string() + ".done-" + std::to_string(a) + "-" + std::to_string(b) + ".json"))
+      .string();
 }
 
 int run_render(RenderCommand& c) {
@@ -92,12 +129,36 @@ int run_render(RenderCommand& c) {
   for (const auto& out : c.outputs) every_frame |= has_frame_pattern(out);
   job.settings.tonemap = check_outputs(c.outputs);  // the tonemap stage runs only for PNG
 
-  uint32_t start = 0;  // first frame written
+  // The frames this run writes, [first, last], and the pre-roll before them.
+  uint32_t first = 0, last = job.frames - 1, preroll = 0;
+  const bool chunk = !c.frame_range.empty();
+  if (chunk) {
+    auto [a, b] = parse_frame_range(c.frame_range);
+    // A farm manager's last chunk may overshoot the sequence: clamped.
+    if (a >= job.frames) {
+      std::fprintf(stderr, "afterglow: --frame-range %s: the sequence has %u frames; nothing to render\n",
+                   c.frame_range.c_str(), job.frames);
+      return kExitOk;
+    }
+    first = a;
+    last = std::min(b, job.frames - 1);
+    preroll = c.preroll >= 0 ? uint32_t(c.preroll) : default_preroll(job.settings);
+  } else if (c.preroll >= 0) {
+    throw InputError("--preroll: needs --frame-range");
+  }
+  const uint32_t begin = first - std::min(first, preroll);  // clamped at frame 0
+
+  uint32_t start = first;  // first frame written
   if (c.resume) {
     if (!every_frame) throw InputError("--resume: needs an --out name with a frame number (e.g. frame_%04d.png)");
-    start = first_missing_frame(c, job.frames);
-    if (start == job.frames) {
-      std::fprintf(stderr, "afterglow: --resume: all %u frames are on disk; nothing to render\n", job.frames);
+    if (chunk && std::filesystem::exists(done_marker(c, first, last))) {
+      std::fprintf(stderr, "afterglow: --resume: frames %u-%u are done (%s); nothing to render\n", first, last,
+                   done_marker(c, first, last).c_str());
+      return kExitOk;
+    }
+    start = first_missing_frame(c, first, last);
+    if (start > last) {
+      std::fprintf(stderr, "afterglow: --resume: all %u frames are on disk; nothing to render\n", last - first + 1);
       return kExitOk;
     }
   }
@@ -105,15 +166,15 @@ int run_render(RenderCommand& c) {
   vk::Context ctx(c.flags.device.options());
   Renderer renderer(ctx, job.scene, job.settings);
   install_interrupt_handler();
-  Progress progress(job.frames);
+  Progress progress(last - begin + 1);
   std::vector<FrameStats> all;
   uint32_t done = 0;
   bool stopped = false;
-  // Frames before `start` only rebuild the history (--resume): not written.
-  for (uint32_t f = 0; f < job.frames; ++f) {
+  // Frames before `start` only rebuild the history (the pre-roll, --resume): not written.
+  for (uint32_t f = begin; f <= last; ++f) {
     stopped = interrupted();
-    const bool last = f + 1 == job.frames || stopped;
-    const bool write = f >= start && (every_frame || last);
+    const bool final = f == last || stopped;
+    const bool write = f >= start && (every_frame || final);
     renderer.submit_frame(job.pose(f), f, write);
     if (write) {
       // The read-back buffers are single: wait for this frame before the next.
@@ -123,7 +184,7 @@ int run_render(RenderCommand& c) {
     for (const auto& st : renderer.take_finished()) all.push_back(st);
     ++done;
     progress.frame_done(uint32_t(all.size()));
-    if (last) break;
+    if (final) break;
   }
   renderer.finish();
   for (const auto& st : renderer.take_finished()) all.push_back(st);
@@ -132,8 +193,18 @@ int run_render(RenderCommand& c) {
   if (!c.frame_log.empty()) write_frame_log(c.frame_log, ctx, job, all);
   int status = validation_status(ctx);
   if (stopped) {
-    std::fprintf(stderr, "afterglow: interrupted after frame %u\n", done - 1);
+    std::fprintf(stderr, "afterglow: interrupted after frame %u\n", begin + done - 1);
     return kExitInterrupted;
+  }
+  if (chunk && status == kExitOk) {
+    // Last, after every frame of the chunk is on disk.
+    const std::string marker = done_marker(c, first, last);
+    nlohmann::json m = {{"frame_range", {first, last}}, {"preroll", first - begin}, {"version", AFTERGLOW_VERSION}};
+    io::write_atomically(marker, [&](const std::string& temp) {
+      std::ofstream f(temp);
+      f << m.dump() << "\n";
+      if (!f) throw InputError(marker + ": cannot write");
+    });
   }
   return status;
 }
@@ -152,6 +223,13 @@ void add_render_command(CLI::App& app, std::function<int()>& action) {
   cmd->add_flag("--layers", c->layers,
                 "EXR outputs also carry mask (1 where history was accepted) and count (frames accumulated)");
   cmd->add_option("--frame-log", c->frame_log, "write every frame's GPU ms per stage as JSON");
+  cmd->add_option("--frame-range", c->frame_range,
+                  "A:B: write only frames A..B (inclusive, absolute numbers, B clamped to the sequence), after "
+                  "rebuilding the history over the --preroll frames before A; writes a done-marker last");
+  cmd->add_option("--preroll", c->preroll,
+                  "with --frame-range: frames rendered unwritten before A (clamped at frame 0); default from the "
+                  "blend, ceil(ln 0.01 / ln(1 - alpha)): 44 at alpha 0.1, 0 without accumulation")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_flag("--resume", c->resume,
                 "skip frames whose outputs exist; the frames before the first missing one are rendered again, "
                 "unwritten, to rebuild the history");

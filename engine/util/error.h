@@ -13,6 +13,7 @@ enum ExitCode : int {
   kExitFailure = 1,
   kExitBadInput = 2,
   kExitNoDevice = 3,
+  kExitTransient = 75,  // EX_TEMPFAIL: a lost device or memory; a scheduler may retry
   kExitInterrupted = 130,
 };
 
@@ -23,6 +24,11 @@ struct InputError : std::runtime_error {
 
 // No Vulkan instance, no device, or no device with what the renderer needs.
 struct DeviceError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// The device was lost or memory ran out: the same job may succeed on a retry.
+struct TransientError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 

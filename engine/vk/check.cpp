@@ -48,8 +48,11 @@ const char* result_name(VkResult r) {
 }
 
 void fail(VkResult r, const char* call, const char* file, int line) {
-  throw VulkanError(std::string(file) + ":" + std::to_string(line) + ": " + call +
-                    " failed with " + result_name(r) + " (" + std::to_string(r) + ")");
+  const std::string what = std::string(file) + ":" + std::to_string(line) + ": " + call + " failed with " +
+                           result_name(r) + " (" + std::to_string(r) + ")";
+  if (r == VK_ERROR_DEVICE_LOST || r == VK_ERROR_OUT_OF_DEVICE_MEMORY || r == VK_ERROR_OUT_OF_HOST_MEMORY)
+    throw TransientError(what);
+  throw VulkanError(what);
 }
 
 }  // namespace ag::vk
