@@ -27,8 +27,6 @@ layout(push_constant) uniform ExtraPush { uint write_mask; };
 
 #include "trace.glsl"
 
-// Whether a partial history agrees with the pixel's fresh mean: their lumas
-// within a factor of u.extra.w (as float bits), with a floor for dark pixels.
 const vec3 kLuma = vec3(0.2126, 0.7152, 0.0722);  // Rec. 709
 
 // Whether a partial history agrees with the pixel's fresh samples: their lumas
@@ -68,6 +66,8 @@ void add_samples(uvec2 pix, uint pixel_index, uint k, vec3 partial_colour, float
   // A non-finite mean (NaN fails both comparisons) counts as no samples.
   bool finite = all(lessThan(abs(mean), vec3(3.0e38)));
   uint used = finite ? k : 0u;
+  // Without finite extra samples the test has the frame's own sample alone.
+  float fresh_luma = used > 0u ? luma_sum / float(k + 1u) : min(dot(hist.rgb, kLuma), limit);
   // Weighted by samples: the history holds count frames of S samples each.
   float n = imageLoad(count_image, ivec2(pix)).r;
   float s = float(u.extra.z);
@@ -75,7 +75,7 @@ void add_samples(uvec2 pix, uint pixel_index, uint k, vec3 partial_colour, float
   vec3 fresh = used > 0u ? mix(hist.rgb, mean, w) : hist.rgb;
   float count = n + float(used) / s;
   bool kept = false;
-  if (partial_count > 0.0 && agrees(partial_colour, luma_sum / float(k + 1u))) {
+  if (partial_count > 0.0 && agrees(partial_colour, fresh_luma)) {
     kept = true;
     float a = u.alpha > 0.0 ? u.alpha : max(1.0 / (partial_count + 1.0), u.alpha_floor);
     fresh = mix(partial_colour, fresh, max(a, count / (partial_count + count)));

@@ -629,6 +629,7 @@ TEST_F(Cli, BadExtraSampleFlags) {
   expect_bad_input("render " + scene + " --frames 2 --extra-spp 256 --out " + path("o.exr"), {"--extra-spp"});
   expect_bad_input("render " + scene + " --frames 2 --extra-budget -1 --out " + path("o.exr"), {"--extra-budget"});
   expect_bad_input("render " + scene + " --frames 2 --extra-agree 0.5 --out " + path("o.exr"), {"--extra-agree"});
+  expect_bad_input("render " + scene + " --scene-layout tree --out " + path("o.exr"), {"--scene-layout"});
 }
 
 // A partial footprint's history is kept exactly when its luma agrees with the

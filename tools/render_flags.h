@@ -31,9 +31,10 @@ struct RenderFlags {
   uint32_t samples_per_pass = 0;
   std::string reproject = "chain";
   float clip_gamma = 1.5f, clamp_k = 8.0f;
-  uint32_t extra_spp = 4;
-  float extra_budget = 0.15f;
-  float extra_agree = 1.5f;
+  // The engine's defaults, so the two cannot drift.
+  uint32_t extra_spp = RenderSettings{}.extra_spp;
+  float extra_budget = RenderSettings{}.extra_budget;
+  float extra_agree = RenderSettings{}.extra_agree;
   std::string tile_order = "spread";
   DeviceFlags device;
 };

@@ -38,7 +38,6 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
                                     const vk::Image& chain) {
   RaytraceStage st;
   st.scene = create_scene_buffers(ctx, scene, s.scene_layout);
-  st.light_count = st.scene.light_count;
 
   std::vector<VkDescriptorType> bindings = {
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kRtBindingFrame
@@ -77,7 +76,7 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
                                (traces_chain(scene, s) ? gpu::kFeatureChain : 0u) |
                                (s.count_rays ? gpu::kFeatureCountRays : 0u) |
                                (st.scene.large ? gpu::kFeatureBvh : 0u)},
-      {gpu::kSpecLightCount, st.light_count},
+      {gpu::kSpecLightCount, st.scene.light_count},
   };
   st.pipeline = vk::create_compute_pipeline(ctx, "raytrace.comp.spv", bindings, spec, VK_NULL_HANDLE,
                                             sizeof(gpu::RaytracePass));

@@ -18,7 +18,6 @@ struct RaytraceStage {
   vk::ComputePipeline pipeline;
   SceneBuffers scene;                     // written once
   vk::Buffer ray_count;                   // shared.h kRayCount*: rays cast since creation (with count_rays)
-  uint32_t light_count = 0;
   // The frame's spp as passes of equal size (shared.h kLoopBudgetPerPass).
   uint32_t samples_per_pass = 1, passes = 1;
   // Workgroup row r traces tile row (r * row_stride) % rows (1: image order; see tile_row_stride).

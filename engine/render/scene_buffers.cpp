@@ -68,13 +68,14 @@ size_t light_count(const Scene& scene) {
 }  // namespace
 
 bool uses_bvh(const Scene& scene, SceneLayout layout) {
-  const bool fits = fits_block(scene, light_count(scene));
+  const size_t lights = light_count(scene);
+  const bool fits = fits_block(scene, lights);
   if (layout == SceneLayout::kBlock && !fits)
     throw InputError(scene.path + ": --scene-layout block: the uniform block holds at most " +
                      std::to_string(gpu::kMaxSpheres) + " spheres, " + std::to_string(gpu::kMaxMaterials) +
                      " materials and " + std::to_string(gpu::kMaxLights) + " lights; the scene has " +
                      std::to_string(scene.spheres.size()) + ", " + std::to_string(scene.materials.size()) + " and " +
-                     std::to_string(light_count(scene)));
+                     std::to_string(lights));
   if (layout == SceneLayout::kBlock) return false;
   if (layout == SceneLayout::kBvh || !fits) return true;
   return scene.spheres.size() >= kBvhSwitchSpheres;

@@ -199,62 +199,53 @@ CpuHit closest_sphere_brute(const std::vector<SphereObject>& spheres, glm::vec3 
 
 CpuHit closest_sphere_bvh(const Bvh& bvh, const std::vector<SphereObject>& spheres, glm::vec3 o, glm::vec3 d,
                           float t_max) {
-  // The traversal of trace.glsl: children tested from their parent, the
-  // nearer visited first, the other pushed with its entry distance.
+  // trace.glsl's traversal, step for step: one node a turn, its children
+  // tested from it, the nearer visited next and the other pushed with its
+  // entry distance, skipped when popped behind the closest hit.
   CpuHit h;
   h.t = t_max;
-  if (bvh.nodes.empty()) return h;
   const glm::vec3 inv_d = 1.0f / d;
   uint32_t stack[gpu::kBvhMaxDepth];
   float stack_t[gpu::kBvhMaxDepth];
   uint32_t sp = 0;
   uint32_t idx = 0;
-  if (intersect_box(bvh.nodes[0], o, inv_d, h.t) == std::numeric_limits<float>::infinity()) {
-    h.t = 0;
-    return h;
-  }
+  float t_idx = bvh.nodes.empty() ? std::numeric_limits<float>::infinity() : intersect_box(bvh.nodes[0], o, inv_d, h.t);
   for (;;) {
-    const gpu::BvhNode& n = bvh.nodes[idx];
-    const uint32_t first = float_to_bits(n.lo.w), count = float_to_bits(n.hi.w);
-    bool descend = false;
-    if (count > 0) {
-      for (uint32_t k = first; k < first + count; ++k) {
-        const SphereObject& s = spheres[bvh.order[k]];
-        float t = intersect_sphere(o, d, s.center, s.radius, 0.0f, h.t);
-        if (t < h.t) {
-          h.t = t;
-          h.sphere = int(bvh.order[k]);
+    if (t_idx < h.t) {
+      const gpu::BvhNode& n = bvh.nodes[idx];
+      const uint32_t first = float_to_bits(n.lo.w), count = float_to_bits(n.hi.w);
+      if (count > 0) {
+        for (uint32_t k = first; k < first + count; ++k) {
+          const SphereObject& s = spheres[bvh.order[k]];
+          float t = intersect_sphere(o, d, s.center, s.radius, 0.0f, h.t);
+          if (t < h.t) {
+            h.t = t;
+            h.sphere = int(bvh.order[k]);
+          }
+        }
+      } else {
+        float ta = intersect_box(bvh.nodes[first], o, inv_d, h.t);
+        float tb = intersect_box(bvh.nodes[first + 1], o, inv_d, h.t);
+        uint32_t a = first, b = first + 1;
+        if (tb < ta) {
+          std::swap(ta, tb);
+          std::swap(a, b);
+        }
+        if (ta != std::numeric_limits<float>::infinity()) {
+          if (tb != std::numeric_limits<float>::infinity()) {
+            stack[sp] = b;
+            stack_t[sp++] = tb;
+          }
+          idx = a;
+          t_idx = ta;
+          continue;
         }
       }
-    } else {
-      float ta = intersect_box(bvh.nodes[first], o, inv_d, h.t);
-      float tb = intersect_box(bvh.nodes[first + 1], o, inv_d, h.t);
-      uint32_t a = first, b = first + 1;
-      if (tb < ta) {
-        std::swap(ta, tb);
-        std::swap(a, b);
-      }
-      if (ta != std::numeric_limits<float>::infinity()) {
-        if (tb != std::numeric_limits<float>::infinity()) {
-          stack[sp] = b;
-          stack_t[sp++] = tb;
-        }
-        idx = a;
-        descend = true;
-      }
     }
-    if (descend) continue;
-    // Pop the nearest pending node still in front of the closest hit.
-    bool found = false;
-    while (sp > 0) {
-      --sp;
-      if (stack_t[sp] < h.t) {
-        idx = stack[sp];
-        found = true;
-        break;
-      }
-    }
-    if (!found) break;
+    if (sp == 0) break;
+    --sp;
+    idx = stack[sp];
+    t_idx = stack_t[sp];
   }
   if (h.sphere < 0) h.t = 0;
   return h;
