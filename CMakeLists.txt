@@ -66,6 +66,7 @@ add_library(afterglow_engine STATIC
   engine/vk/check.cpp
   engine/vk/context.cpp
   engine/vk/resources.cpp
+  engine/vk/memory_budget.cpp
   engine/vk/barrier.cpp
   engine/vk/pipeline.cpp
   engine/vk/pipeline_cache.cpp

@@ -28,6 +28,7 @@ gtest_discover_tests(test_bvh TEST_PREFIX "validation." TEST_FILTER "Bvh.BothLay
   PROPERTIES TIMEOUT 300 ENVIRONMENT "AFTERGLOW_TEST_VALIDATION=1")
 afterglow_test(test_scene_loader)
 afterglow_test(test_cli)
+afterglow_test(test_failures)
 afterglow_test(test_camera)
 afterglow_test(test_chain_reprojection)
 # The chain's images, the short history and their barriers under synchronization validation.
@@ -51,3 +52,17 @@ set_tests_properties(report.quick PROPERTIES TIMEOUT 600)
 add_test(NAME peer.mitsuba
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/check_peer.py $<TARGET_FILE:afterglow>)
 set_tests_properties(peer.mitsuba PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77)
+
+# The scheduler's side on a real single-node Slurm cluster on localhost, started and stopped by the
+# script (tools/farm, docs/farm.md); skipped without Slurm and munge (tools/install-deps.sh --with-farm).
+add_test(NAME farm.slurm
+  COMMAND ${CMAKE_SOURCE_DIR}/tests/farm/run_farm_test.sh $<TARGET_FILE:afterglow>)
+set_tests_properties(farm.slurm PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77 LABELS farm)
+
+# Long runs (tools/soak.py, docs/reliability.md): not in the default suite; `ctest --preset soak`.
+add_test(NAME soak.render COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/soak.py render $<TARGET_FILE:afterglow>)
+set_tests_properties(soak.render PROPERTIES TIMEOUT 1800 LABELS soak)
+if(AFTERGLOW_WITH_WINDOW AND XVFB_RUN)
+  add_test(NAME soak.view COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/soak.py view $<TARGET_FILE:afterglow>)
+  set_tests_properties(soak.view PROPERTIES TIMEOUT 1800 LABELS soak)
+endif()

@@ -15,6 +15,29 @@ void add_device_flags(CLI::App* cmd, DeviceFlags& flags) {
                   "none: no file)");
   cmd->add_flag("--validation", flags.validation,
                 "enable VK_LAYER_KHRONOS_validation with synchronization validation; exit 1 on any message");
+  cmd->add_option("--debug-fail", flags.fail,
+                  "debug: make the N-th call of a kind fail, to test the failure paths: device-alloc:N and "
+                  "host-alloc:N (that memory runs out), submit:N (the device is lost at frame N's submit); "
+                  "repeatable");
+}
+
+vk::ContextOptions DeviceFlags::options() const {
+  vk::ContextOptions o;
+  o.device = device;
+  o.validation = validation;
+  o.cache_dir = cache_dir;
+  for (const auto& spec : fail) {
+    static const std::regex re("^(device-alloc|host-alloc|submit):([0-9]{1,9})$");
+    std::smatch m;
+    if (!std::regex_match(spec, m, re) || std::stoul(m[2]) == 0)
+      throw InputError("--debug-fail: expected device-alloc:N, host-alloc:N or submit:N with N >= 1, got \"" +
+                       spec + "\"");
+    const vk::Fault f = m[1] == "device-alloc" ? vk::Fault::kDeviceAlloc
+                        : m[1] == "host-alloc" ? vk::Fault::kHostAlloc
+                                               : vk::Fault::kSubmit;
+    o.fail_at[int(f)] = uint32_t(std::stoul(m[2]));
+  }
+  return o;
 }
 
 void parse_size(const std::string& flag, const std::string& text, uint32_t& width, uint32_t& height) {

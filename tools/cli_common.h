@@ -14,13 +14,8 @@ struct DeviceFlags {
   std::string device;
   bool validation = false;
   std::string cache_dir;
-  vk::ContextOptions options() const {
-    vk::ContextOptions o;
-    o.device = device;
-    o.validation = validation;
-    o.cache_dir = cache_dir;
-    return o;
-  }
+  std::vector<std::string> fail;  // --debug-fail KIND:N
+  vk::ContextOptions options() const;
 };
 
 void add_device_flags(CLI::App* cmd, DeviceFlags& flags);

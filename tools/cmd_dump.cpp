@@ -2,6 +2,7 @@
 // pipeline. For each chosen frame of the run, one multi-layer EXR with every
 // image the stages produced (docs/frame-dump.md).
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -74,11 +75,16 @@ int run_dump(DumpCommand& c) {
       extra_pixels += k > 0;
       extra_samples += k;
     }
+    // What the history holds after this frame (the accumulated colour) and what
+    // it reprojected: a non-finite value there would stay for good.
+    size_t history_nonfinite = 0;
+    for (const std::vector<float>* v : {&img.colour, &img.history, &img.count})
+      for (float x : *v) history_nonfinite += !std::isfinite(x);
     std::printf("%s: %zu of %zu pixels rejected history, %zu non-finite samples replaced; %zu reprojected through "
                 "a specular chain, of which %zu found another chain and %zu were not solved; %zu extra samples "
-                "on %zu pixels\n",
+                "on %zu pixels; %zu non-finite values in the history\n",
                 path.c_str(), rejected, img.mask.size(), replaced, chain, mismatch, unsolved, extra_samples,
-                extra_pixels);
+                extra_pixels, history_nonfinite);
   }
   renderer.finish();
   return validation_status(ctx);

@@ -194,7 +194,7 @@ int run_render(RenderCommand& c) {
   int status = validation_status(ctx);
   if (stopped) {
     std::fprintf(stderr, "afterglow: interrupted after frame %u\n", begin + done - 1);
-    return kExitInterrupted;
+    return interrupted_exit_code();
   }
   if (chunk && status == kExitOk) {
     // Last, after every frame of the chunk is on disk.

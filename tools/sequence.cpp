@@ -4,6 +4,7 @@
 
 #include <csignal>
 #include <cstdio>
+#include <new>
 #include <regex>
 
 #include "io/atomic_file.h"
@@ -62,18 +63,25 @@ void write_outputs(const std::vector<std::string>& outputs, uint32_t frame, cons
   }
   for (const auto& out : outputs) {
     std::string name = frame_name(out, frame);
-    if (io::extension(name) == ".exr" && layers) {
-      std::vector<io::ExrLayer> l = {{"", {"R", "G", "B"}, img.colour.data(), 4}, {"", {"Z"}, img.distance.data(), 1}};
-      if (!accepted.empty()) {
-        l.push_back({"", {"mask"}, accepted.data(), 1});
-        l.push_back({"", {"count"}, img.count.data(), 1});
-        l.push_back({"", {"extra"}, extra.data(), 1});
+    try {
+      if (io::extension(name) == ".exr" && layers) {
+        std::vector<io::ExrLayer> l = {{"", {"R", "G", "B"}, img.colour.data(), 4},
+                                       {"", {"Z"}, img.distance.data(), 1}};
+        if (!accepted.empty()) {
+          l.push_back({"", {"mask"}, accepted.data(), 1});
+          l.push_back({"", {"count"}, img.count.data(), 1});
+          l.push_back({"", {"extra"}, extra.data(), 1});
+        }
+        io::write_exr_layers(name, img.width, img.height, l);
+      } else if (io::extension(name) == ".exr") {
+        io::write_exr(name, img.width, img.height, img.colour, img.distance);
+      } else {
+        io::write_png(name, img.width, img.height, img.ldr);
       }
-      io::write_exr_layers(name, img.width, img.height, l);
-    } else if (io::extension(name) == ".exr")
-      io::write_exr(name, img.width, img.height, img.colour, img.distance);
-    else
-      io::write_png(name, img.width, img.height, img.ldr);
+    } catch (const std::bad_alloc&) {
+      // The encoder's buffers; the temporary file is gone, the frames before are kept.
+      throw TransientError("out of host memory writing " + name);
+    }
   }
 }
 
@@ -108,17 +116,22 @@ void Progress::finish(uint32_t done) {
 }
 
 namespace {
-volatile std::sig_atomic_t g_interrupted = 0;
-void on_sigint(int) { g_interrupted = 1; }
+volatile std::sig_atomic_t g_signal = 0;  // the signal that asked us to stop, 0 if none
+void on_signal(int sig) { g_signal = sig; }
 }  // namespace
 
 void install_interrupt_handler() {
+  // Ctrl-C and a scheduler's SIGTERM (Slurm's scancel, Kubernetes' pod
+  // shutdown) alike: the frame in flight is finished and written.
   struct sigaction sa {};
-  sa.sa_handler = on_sigint;
+  sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
 }
 
-bool interrupted() { return g_interrupted != 0; }
+bool interrupted() { return g_signal != 0; }
+
+int interrupted_exit_code() { return 128 + (g_signal ? int(g_signal) : SIGINT); }
 
 }  // namespace ag::cli

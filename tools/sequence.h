@@ -37,8 +37,10 @@ class Progress {
   std::chrono::steady_clock::time_point start_;
 };
 
-// SIGINT sets a flag instead of killing the process; the loop polls it.
+// SIGINT and SIGTERM set a flag instead of killing the process; the loop polls it.
 void install_interrupt_handler();
 bool interrupted();
+// 128 + the signal: 130 for SIGINT, 143 for SIGTERM.
+int interrupted_exit_code();
 
 }  // namespace ag::cli

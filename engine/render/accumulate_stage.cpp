@@ -5,8 +5,7 @@
 
 namespace ag {
 
-AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, bool debug, VkDescriptorPool pool,
-                                        const std::vector<VkBuffer>& frame_uniforms, const AccumulateInputs& in) {
+AccumulateStage create_accumulate_stage(const vk::Context& ctx, const AccumulateVariant& in) {
   AccumulateStage st;
   const auto image = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
   std::vector<VkDescriptorType> bindings = {
@@ -25,7 +24,7 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
   };
   add_scene_bindings(bindings);
   for (uint32_t v = 0; v < 3; ++v) {
-    if (v == kAccumWithDebug && !debug) break;
+    if (v == kAccumWithDebug && !in.debug) break;
     const uint32_t mask = v >= kAccumWithMask ? 1u : 0u, dbg = v == kAccumWithDebug ? 1u : 0u;
     const uint32_t chain = in.chain ? 1u : 0u;
     auto create = [&](uint32_t m) {
@@ -36,11 +35,17 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
                                           {gpu::kSpecAccumChain, chain},
                                           {gpu::kSpecAccumColour, in.colour_tests},
                                           {gpu::kSpecAccumExtra, in.extra && m == gpu::kAccumReproject ? 1u : 0u},
-                                          {gpu::kSpecAccumLargeScene, in.scene->large ? 1u : 0u}});
+                                          {gpu::kSpecAccumLargeScene, in.large_scene ? 1u : 0u}});
     };
     st.plain[v] = create(gpu::kAccumPlain);
-    if (mode == gpu::kAccumReproject) st.reproject[v] = create(gpu::kAccumReproject);
+    if (in.mode == gpu::kAccumReproject) st.reproject[v] = create(gpu::kAccumReproject);
   }
+  return st;
+}
+
+void write_accumulate_sets(const vk::Context& ctx, AccumulateStage& st, VkDescriptorPool pool,
+                           const std::vector<VkBuffer>& frame_uniforms, const AccumulateInputs& in) {
+  const auto image = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
 
   const uint32_t slots = uint32_t(frame_uniforms.size());
   st.sets = vk::allocate_sets(ctx, pool, st.plain[0].set_layout, 2 * slots);
@@ -70,7 +75,6 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, b
       add_scene_writes(writes, *in.scene);
       vk::write_descriptors(ctx, st.sets[slot * 2 + parity], writes);
     }
-  return st;
 }
 
 void record_accumulate(VkCommandBuffer cmd, const AccumulateStage& st, uint32_t slot, uint32_t parity, bool still,

@@ -21,6 +21,16 @@ struct HistoryImages {
   std::array<vk::Image, 2> fast;    // rgba32f: the short history, rgb mean, a mean luma^2 (1x1 without colour tests)
 };
 
+// What the pipelines are specialised to.
+struct AccumulateVariant {
+  uint32_t mode = 0;          // shared.h kAccum*: reproject also makes the reproject pipelines
+  bool debug = false;         // the debug images are full size, so the kAccumWithDebug variant exists
+  bool chain = false;         // the specular chains (shared.h kChain*)
+  uint32_t colour_tests = 0;  // shared.h kReprojClip | kReprojClamp | kReprojNeighbourhood
+  bool extra = false;         // the reproject pipeline appends to the extra-sample list
+  bool large_scene = false;   // the scene in storage buffers with a BVH
+};
+
 struct AccumulateInputs {
   const vk::Buffer* raw;  // the raw colour buffer: rgb colour, a first-hit distance (shared.h kRtBindingColour)
   const HistoryImages* history;
@@ -28,16 +38,11 @@ struct AccumulateInputs {
   const vk::Image* debug_colour;  // may be the same as a real target when debug is off (never written)
   const vk::Image* debug_distance;
   const vk::Image* debug_position;  // where the history was fetched (frame dump)
-  // The specular chains (shared.h kChain*); 1x1 stand-ins without them.
-  bool chain = false;
-  uint32_t colour_tests = 0;  // shared.h kReprojClip | kReprojClamp | kReprojNeighbourhood
   const SceneBuffers* scene = nullptr;  // the raytrace stage's
+  // The specular chains' images (shared.h kChain*); 1x1 stand-ins without them.
   const vk::Image* target;
   const vk::Image* chain_image;
-  // The extra-sample list (shared.h ExtraListHeader); extra: the reproject
-  // pipeline appends to it (RenderSettings::extra_spp > 0).
-  const vk::Buffer* extra_list;
-  bool extra = false;
+  const vk::Buffer* extra_list;  // shared.h ExtraListHeader (a stand-in without extra samples)
 };
 
 // What a frame's accumulate writes besides the history: the mask and the
@@ -51,9 +56,10 @@ struct AccumulateStage {
   std::vector<VkDescriptorSet> sets;
 };
 
-// debug: the debug images are full size, so the kAccumWithDebug variant exists.
-AccumulateStage create_accumulate_stage(const vk::Context& ctx, uint32_t mode, bool debug, VkDescriptorPool pool,
-                                        const std::vector<VkBuffer>& frame_uniforms, const AccumulateInputs& in);
+// The pipelines first, the sets once the images exist.
+AccumulateStage create_accumulate_stage(const vk::Context& ctx, const AccumulateVariant& v);
+void write_accumulate_sets(const vk::Context& ctx, AccumulateStage& st, VkDescriptorPool pool,
+                           const std::vector<VkBuffer>& frame_uniforms, const AccumulateInputs& in);
 // still: the camera did not move, so the history of a pixel is the same pixel:
 // the plain pipeline takes it without the reprojection arithmetic (reprojecting
 // would resample it between this and the last frame's jitter, a slight blur).

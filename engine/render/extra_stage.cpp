@@ -5,10 +5,9 @@
 
 namespace ag {
 
-ExtraStage create_extra_stage(const vk::Context& ctx, VkDescriptorPool pool, const std::vector<VkBuffer>& frame_uniforms,
-                              const RaytraceStage& raytrace, const vk::Buffer& list, const HistoryImages& history,
-                              const vk::Image& mask) {
-  ExtraStage st;
+namespace {
+
+std::vector<VkDescriptorType> extra_bindings() {
   std::vector<VkDescriptorType> bindings = {
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kRtBindingFrame
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kRtBindingScene
@@ -19,8 +18,21 @@ ExtraStage create_extra_stage(const vk::Context& ctx, VkDescriptorPool pool, con
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kExBindingMask
   };
   add_scene_bindings(bindings);
-  st.pipeline = vk::create_compute_pipeline(ctx, "extra.comp.spv", bindings, raytrace.spec, VK_NULL_HANDLE,
+  return bindings;
+}
+
+}  // namespace
+
+ExtraStage create_extra_stage(const vk::Context& ctx, const RaytraceStage& raytrace) {
+  ExtraStage st;
+  st.pipeline = vk::create_compute_pipeline(ctx, "extra.comp.spv", extra_bindings(), raytrace.spec, VK_NULL_HANDLE,
                                             sizeof(uint32_t));
+  return st;
+}
+
+void write_extra_sets(const vk::Context& ctx, ExtraStage& st, VkDescriptorPool pool,
+                      const std::vector<VkBuffer>& frame_uniforms, const RaytraceStage& raytrace, const vk::Buffer& list,
+                      const HistoryImages& history, const vk::Image& mask) {
   const uint32_t slots = uint32_t(frame_uniforms.size());
   st.sets = vk::allocate_sets(ctx, pool, st.pipeline.set_layout, 2 * slots);
   const auto image = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, buffer = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
@@ -38,7 +50,6 @@ ExtraStage create_extra_stage(const vk::Context& ctx, VkDescriptorPool pool, con
       add_scene_writes(writes, raytrace.scene);
       vk::write_descriptors(ctx, st.sets[slot * 2 + parity], writes);
     }
-  return st;
 }
 
 void record_extra(VkCommandBuffer cmd, const ExtraStage& st, uint32_t slot, uint32_t parity, const vk::Buffer& list,

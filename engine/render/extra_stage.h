@@ -20,11 +20,13 @@ struct ExtraStage {
   std::vector<VkDescriptorSet> sets;  // sets[slot * 2 + parity]: parity p blends into history [1 - p]
 };
 
-// list: shared.h ExtraListHeader and its entries; raytrace: the stage whose
-// scene block, ray counter and specialisation the extra samples share.
-ExtraStage create_extra_stage(const vk::Context& ctx, VkDescriptorPool pool, const std::vector<VkBuffer>& frame_uniforms,
-                              const RaytraceStage& raytrace, const vk::Buffer& list, const HistoryImages& history,
-                              const vk::Image& mask);
+// raytrace: the stage whose scene block, ray counter and specialisation the
+// extra samples share. The pipeline first, the sets once the images exist.
+ExtraStage create_extra_stage(const vk::Context& ctx, const RaytraceStage& raytrace);
+// list: shared.h ExtraListHeader and its entries.
+void write_extra_sets(const vk::Context& ctx, ExtraStage& st, VkDescriptorPool pool,
+                      const std::vector<VkBuffer>& frame_uniforms, const RaytraceStage& raytrace, const vk::Buffer& list,
+                      const HistoryImages& history, const vk::Image& mask);
 // write_mask: also record each pixel's extra samples in the mask (frames read back).
 void record_extra(VkCommandBuffer cmd, const ExtraStage& st, uint32_t slot, uint32_t parity, const vk::Buffer& list,
                   bool write_mask);

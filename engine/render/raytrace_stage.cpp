@@ -32,11 +32,17 @@ bool traces_chain(const Scene& scene, const RenderSettings& s) {
          scene_has_specular(scene);
 }
 
-RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, const RenderSettings& s,
-                                    VkDescriptorPool pool, const std::vector<VkBuffer>& frame_uniforms,
-                                    const vk::Buffer& raw, const vk::Image& target,
-                                    const vk::Image& chain) {
+RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, const RenderSettings& s) {
   RaytraceStage st;
+  // Out of memory half-way (a throw below): what was made goes too.
+  struct Guard {
+    const vk::Context& ctx;
+    RaytraceStage& st;
+    bool armed = true;
+    ~Guard() {
+      if (armed) destroy(ctx, st);
+    }
+  } guard{ctx, st};
   st.scene = create_scene_buffers(ctx, scene, s.scene_layout);
 
   std::vector<VkDescriptorType> bindings = {
@@ -82,8 +88,16 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
                                             sizeof(gpu::RaytracePass));
 
   // Zeroed here, added to by every frame with kFeatureCountRays (host-visible: the host reads it).
-  st.ray_count = vk::create_host_buffer(ctx, gpu::kRayCounts * sizeof(uint32_t), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+  st.ray_count = vk::create_host_buffer(ctx, gpu::kRayCounts * sizeof(uint32_t), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
+                                        "the ray counter");
   std::memset(st.ray_count.mapped, 0, gpu::kRayCounts * sizeof(uint32_t));
+  guard.armed = false;
+  return st;
+}
+
+void write_raytrace_sets(const vk::Context& ctx, RaytraceStage& st, VkDescriptorPool pool,
+                         const std::vector<VkBuffer>& frame_uniforms, const vk::Buffer& raw, const vk::Image& target,
+                         const vk::Image& chain) {
   st.sets = vk::allocate_sets(ctx, pool, st.pipeline.set_layout, uint32_t(frame_uniforms.size()));
   for (size_t i = 0; i < st.sets.size(); ++i) {
     std::vector<vk::DescriptorWrite> writes = {
@@ -97,7 +111,6 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
     add_scene_writes(writes, st.scene);
     vk::write_descriptors(ctx, st.sets[i], writes);
   }
-  return st;
 }
 
 void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const RaytraceStage& st, uint32_t slot,

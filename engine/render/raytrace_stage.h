@@ -30,11 +30,15 @@ struct RaytraceStage {
 // reprojection through chains is on and some object is a mirror or clear glass.
 bool traces_chain(const Scene& scene, const RenderSettings& s);
 
-// raw: the raw colour buffer (shared.h kRtBindingColour); target and chain: the chain's images (1x1 stand-ins when traces_chain is false).
-RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, const RenderSettings& s,
-                                    VkDescriptorPool pool, const std::vector<VkBuffer>& frame_uniforms,
-                                    const vk::Buffer& raw, const vk::Image& target,
-                                    const vk::Image& chain);
+// The pipeline and the scene's buffers: made before the frame's images, so
+// that the driver compiles while memory is still free.
+RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, const RenderSettings& s);
+// The descriptor sets, once the images exist. raw: the raw colour buffer
+// (shared.h kRtBindingColour); target and chain: the chain's images (1x1
+// stand-ins when traces_chain is false).
+void write_raytrace_sets(const vk::Context& ctx, RaytraceStage& st, VkDescriptorPool pool,
+                         const std::vector<VkBuffer>& frame_uniforms, const vk::Buffer& raw, const vk::Image& target,
+                         const vk::Image& chain);
 // Records every pass, with the barrier between passes (each blends into the
 // raw colour the previous one wrote).
 void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const RaytraceStage& st, uint32_t slot,

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <new>
 #include <string>
 
 #include "camera/camera_path.h"
@@ -11,6 +12,7 @@
 #include "vk/barrier.h"
 #include "vk/check.h"
 #include "vk/context.h"
+#include "vk/memory_budget.h"
 
 namespace ag {
 namespace {
@@ -72,6 +74,17 @@ glm::vec2 frame_jitter(uint32_t seed, uint32_t frame) {
 
 Renderer::Renderer(vk::Context& ctx, const Scene& scene, const RenderSettings& settings)
     : ctx_(ctx), scene_(scene), settings_(settings), mode_(settings.accumulate) {
+  try {
+    create();
+  } catch (...) {
+    // Refused or out of memory half-way: what exists goes before the context does.
+    release();
+    throw;
+  }
+}
+
+void Renderer::create() {
+  vk::Context& ctx = ctx_;
   VkCommandPoolCreateInfo pool_info{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
   pool_info.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
   pool_info.queueFamilyIndex = ctx.queue_family;
@@ -100,7 +113,8 @@ Renderer::Renderer(vk::Context& ctx, const Scene& scene, const RenderSettings& s
     VK_CHECK(vkAllocateCommandBuffers(ctx.device, &cb, &slot.cmd));
     VkFenceCreateInfo fi{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
     VK_CHECK(vkCreateFence(ctx.device, &fi, nullptr, &slot.fence));
-    slot.uniforms = vk::create_host_buffer(ctx, sizeof(gpu::FrameUniforms), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
+    slot.uniforms =
+        vk::create_host_buffer(ctx, sizeof(gpu::FrameUniforms), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, "the frame uniforms");
     slot.timer = vk::create_stage_timer(ctx, kStageCount);
   }
   create_size_dependent();
@@ -120,67 +134,105 @@ void Renderer::create_size_dependent() {
   const uint32_t colour_tests =
       settings_.accumulate == gpu::kAccumReproject ? settings_.reproject_flags & gpu::kReprojColourTests : 0u;
   const bool fast = (colour_tests & (gpu::kReprojClip | gpu::kReprojClamp)) != 0;
-  raw_ = vk::create_device_buffer(ctx_, VkDeviceSize(w) * h * 4 * sizeof(float),
-                                 VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT);
-  // The specular chain's images; 1x1 stand-ins keep the descriptors valid where
-  // no frame traces chains (no mirror or glass, or the paper's reprojection).
-  target_ = vk::create_storage_image(ctx_, chain ? w : 1, chain ? h : 1, VK_FORMAT_R32G32B32A32_SFLOAT);
-  chain_ = vk::create_storage_image(ctx_, chain ? w : 1, chain ? h : 1, VK_FORMAT_R32_UINT);
+  const bool extra = acc && settings_.accumulate == gpu::kAccumReproject && settings_.extra_spp > 0;
+
+  // The pipelines first, while memory is free: a driver whose compiler runs out
+  // of memory may crash rather than fail (lavapipe does).
+  raytrace_ = create_raytrace_stage(ctx_, scene_, settings_);
+  if (acc)
+    accumulate_ = create_accumulate_stage(
+        ctx_, {settings_.accumulate, dbg, chain, colour_tests, extra, raytrace_.scene.large});
+  if (extra) extra_ = create_extra_stage(ctx_, raytrace_);
+  if (settings_.tonemap) tonemap_ = create_tonemap_stage(ctx_);
+
+  // Then the images and buffers of this size: added up and checked against
+  // the device's heaps and the host's memory before any is allocated. Where a
+  // frame does not use one (no chains, no debug outputs), a 1x1 stand-in keeps
+  // the descriptors valid.
+  struct ImagePlan {
+    vk::Image* image;
+    const char* name;
+    bool full;  // full size, else a 1x1 stand-in
+    VkFormat format;
+  };
+  struct BufferPlan {
+    vk::Buffer* buffer;
+    const char* name;
+    VkDeviceSize size;
+    VkBufferUsageFlags usage;
+    bool host;  // host-visible (read-back), else device-local
+  };
+  constexpr VkFormat kRgba32f = VK_FORMAT_R32G32B32A32_SFLOAT, kR32f = VK_FORMAT_R32_SFLOAT,
+                     kR32ui = VK_FORMAT_R32_UINT;
+  std::vector<ImagePlan> images = {{&target_, "the specular chain's target", chain, kRgba32f},
+                                   {&chain_, "the specular chain", chain, kR32ui}};
   if (acc) {
     // History stays fp32: at alpha 0.01 an fp16 running blend stalls (the
     // increment falls below half an ulp) and biases the mean.
     for (int i = 0; i < 2; ++i) {
-      history_.colour[i] = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32G32B32A32_SFLOAT);
-      history_.count[i] = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32_SFLOAT);
-      history_.chain[i] = vk::create_storage_image(ctx_, chain ? w : 1, chain ? h : 1, VK_FORMAT_R32_UINT);
-      history_.fast[i] = vk::create_storage_image(ctx_, fast ? w : 1, fast ? h : 1, VK_FORMAT_R32G32B32A32_SFLOAT);
+      images.push_back({&history_.colour[i], "the history colour", true, kRgba32f});
+      images.push_back({&history_.count[i], "the history count", true, kR32f});
+      images.push_back({&history_.chain[i], "the history chain", chain, kR32ui});
+      images.push_back({&history_.fast[i], "the short history", fast, kRgba32f});
     }
-    mask_ = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R32_UINT);
-    // Without the frame dump the shader never writes these; 1x1 stand-ins keep
-    // the descriptors valid.
-    debug_colour_ = vk::create_storage_image(ctx_, dbg ? w : 1, dbg ? h : 1, VK_FORMAT_R32G32B32A32_SFLOAT);
-    debug_distance_ = vk::create_storage_image(ctx_, dbg ? w : 1, dbg ? h : 1, VK_FORMAT_R32_SFLOAT);
-    debug_position_ = vk::create_storage_image(ctx_, dbg ? w : 1, dbg ? h : 1, VK_FORMAT_R32G32B32A32_SFLOAT);
+    images.push_back({&mask_, "the accumulate mask", true, kR32ui});
+    // Written only for the frame dump.
+    images.push_back({&debug_colour_, "the dump's history colour", dbg, kRgba32f});
+    images.push_back({&debug_distance_, "the dump's history distance", dbg, kR32f});
+    images.push_back({&debug_position_, "the dump's history position", dbg, kRgba32f});
   }
-  if (settings_.tonemap) ldr_ = vk::create_storage_image(ctx_, w, h, VK_FORMAT_R8G8B8A8_UNORM);
+  if (settings_.tonemap) images.push_back({&ldr_, "the tonemapped image", true, VK_FORMAT_R8G8B8A8_UNORM});
 
   const VkBufferUsageFlags dst = VK_BUFFER_USAGE_TRANSFER_DST_BIT;
   const VkDeviceSize n = VkDeviceSize(w) * h;
-  readback_raw_ = vk::create_host_buffer(ctx_, n * 16, dst);
+  std::vector<BufferPlan> buffers = {
+      {&raw_, "the raw colour", n * 16, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT, false},
+      // The extra-sample list: its header, then an entry for every pixel at most
+      // (a 1-entry stand-in without extra samples).
+      {&extra_list_, "the extra-sample list", sizeof(gpu::ExtraListHeader) + (extra ? n : 1) * 4 * sizeof(uint32_t),
+       VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT | dst, false},
+      {&readback_raw_, "the raw colour's read-back", n * 16, dst, true}};
   if (acc) {
-    readback_colour_ = vk::create_host_buffer(ctx_, n * 16, dst);
-    readback_mask_ = vk::create_host_buffer(ctx_, n * 4, dst);
-    readback_count_ = vk::create_host_buffer(ctx_, n * 4, dst);
+    buffers.push_back({&readback_colour_, "the colour's read-back", n * 16, dst, true});
+    buffers.push_back({&readback_mask_, "the mask's read-back", n * 4, dst, true});
+    buffers.push_back({&readback_count_, "the count's read-back", n * 4, dst, true});
   }
   if (dbg) {
-    readback_debug_colour_ = vk::create_host_buffer(ctx_, n * 16, dst);
-    readback_debug_distance_ = vk::create_host_buffer(ctx_, n * 4, dst);
-    readback_debug_position_ = vk::create_host_buffer(ctx_, n * 16, dst);
+    buffers.push_back({&readback_debug_colour_, "the dump's colour read-back", n * 16, dst, true});
+    buffers.push_back({&readback_debug_distance_, "the dump's distance read-back", n * 4, dst, true});
+    buffers.push_back({&readback_debug_position_, "the dump's position read-back", n * 16, dst, true});
   }
-  if (settings_.tonemap) readback_ldr_ = vk::create_host_buffer(ctx_, n * 4, dst);
+  if (settings_.tonemap) buffers.push_back({&readback_ldr_, "the tonemapped read-back", n * 4, dst, true});
 
-  // The extra-sample list: its header, then an entry for every pixel at most.
-  // A 1-entry stand-in keeps the descriptors valid without extra samples.
-  const bool extra = acc && settings_.accumulate == gpu::kAccumReproject && settings_.extra_spp > 0;
-  extra_list_ = vk::create_device_buffer(
-      ctx_, sizeof(gpu::ExtraListHeader) + (extra ? n : 1) * 4 * sizeof(uint32_t),
-      VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT);
+  vk::MemoryNeed need;
+  for (const auto& p : images)
+    need.device_local += (p.full ? n : 1) * vk::format_bytes(p.format);
+  for (const auto& b : buffers) (b.host ? need.host_visible : need.device_local) += b.size;
+  // A read-back frame's host copies (FrameImages: raw, distance, colour,
+  // count, mask, ldr; the dump's three more) and the outputs' own buffers.
+  need.host_copies = n * (dbg ? 112 : 64);
+  vk::check_memory(ctx_, need,
+                   "--size " + std::to_string(w) + "x" + std::to_string(h) + " (accumulate " +
+                       (!acc ? "none" : settings_.accumulate == gpu::kAccumReproject ? "reproject" : "plain") + ")");
+  for (const auto& p : images)
+    *p.image = vk::create_storage_image(ctx_, p.full ? w : 1, p.full ? h : 1, p.format, p.name);
+  for (const auto& b : buffers)
+    *b.buffer = b.host ? vk::create_host_buffer(ctx_, b.size, b.usage, b.name)
+                       : vk::create_device_buffer(ctx_, b.size, b.usage, b.name);
 
   std::vector<VkBuffer> uniform_buffers;
   for (auto& slot : slots_) uniform_buffers.push_back(slot.uniforms.buffer);
-  raytrace_ = create_raytrace_stage(ctx_, scene_, settings_, descriptor_pool_, uniform_buffers, raw_, target_,
-                                    chain_);
+  write_raytrace_sets(ctx_, raytrace_, descriptor_pool_, uniform_buffers, raw_, target_, chain_);
   if (acc)
-    accumulate_ = create_accumulate_stage(ctx_, settings_.accumulate, dbg, descriptor_pool_, uniform_buffers,
-                                          {&raw_, &history_, &mask_, &debug_colour_, &debug_distance_,
-                                           &debug_position_, chain, colour_tests, &raytrace_.scene, &target_,
-                                           &chain_, &extra_list_, extra});
+    write_accumulate_sets(ctx_, accumulate_, descriptor_pool_, uniform_buffers,
+                          {&raw_, &history_, &mask_, &debug_colour_, &debug_distance_, &debug_position_,
+                           &raytrace_.scene, &target_, &chain_, &extra_list_});
   if (extra)
-    extra_ = create_extra_stage(ctx_, descriptor_pool_, uniform_buffers, raytrace_, extra_list_, history_, mask_);
+    write_extra_sets(ctx_, extra_, descriptor_pool_, uniform_buffers, raytrace_, extra_list_, history_, mask_);
   if (settings_.tonemap) {
     // Parity p writes history[1 - p]; without accumulation the raw colour.
     TonemapInputs inputs = {{acc ? &history_.colour[1] : &target_, acc ? &history_.colour[0] : &target_}, &raw_};
-    tonemap_ = create_tonemap_stage(ctx_, descriptor_pool_, uniform_buffers, inputs, ldr_);
+    write_tonemap_sets(ctx_, tonemap_, descriptor_pool_, uniform_buffers, inputs, ldr_);
   }
 
   // Every image moves from UNDEFINED to GENERAL once, here; the compute stages
@@ -222,20 +274,26 @@ void Renderer::destroy_size_dependent() {
                          &history_.chain[0], &history_.count[1], &history_.count[0], &history_.colour[1],
                          &history_.colour[0], &chain_, &target_})
     vk::destroy(ctx_, *img);
-  VK_CHECK(vkResetDescriptorPool(ctx_.device, descriptor_pool_, 0));
+  if (descriptor_pool_) vkResetDescriptorPool(ctx_.device, descriptor_pool_, 0);
 }
 
-Renderer::~Renderer() {
-  // Nothing is destroyed while a submitted frame may still use it.
+Renderer::~Renderer() { release(); }
+
+void Renderer::release() {
+  // Nothing is destroyed while a submitted frame may still use it (after a
+  // lost device the wait fails at once; what remains is destroyed all the same).
   vkDeviceWaitIdle(ctx_.device);
   destroy_size_dependent();
   for (auto& slot : slots_) {
     vk::destroy(ctx_, slot.timer);
     vk::destroy(ctx_, slot.uniforms);
     if (slot.fence) vkDestroyFence(ctx_.device, slot.fence, nullptr);
+    slot.fence = VK_NULL_HANDLE;
   }
   if (descriptor_pool_) vkDestroyDescriptorPool(ctx_.device, descriptor_pool_, nullptr);
   if (command_pool_) vkDestroyCommandPool(ctx_.device, command_pool_, nullptr);
+  descriptor_pool_ = VK_NULL_HANDLE;
+  command_pool_ = VK_NULL_HANDLE;
 }
 
 void Renderer::resize(uint32_t width, uint32_t height) {
@@ -388,7 +446,8 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
 
 FrameStats Renderer::wait(Slot& slot) {
   if (!slot.pending) return last_stats_;
-  VK_CHECK(vkWaitForFences(ctx_.device, 1, &slot.fence, VK_TRUE, UINT64_MAX));
+  const VkResult r = vkWaitForFences(ctx_.device, 1, &slot.fence, VK_TRUE, UINT64_MAX);
+  if (r != VK_SUCCESS) vk::fail_while(r, "waiting for frame " + std::to_string(slot.frame));
   VK_CHECK(vkResetFences(ctx_.device, 1, &slot.fence));
   slot.pending = false;
   FrameStats stats;
@@ -472,7 +531,12 @@ void Renderer::submit_frame(const CameraPose& pose, uint32_t frame_index, bool r
     submit.signalSemaphoreInfoCount = 1;
     submit.pSignalSemaphoreInfos = &signal;
   }
-  VK_CHECK(ctx_.queue_submit2(ctx_.queue, 1, &submit, slot.fence));
+  // Submit and wait are where a lost device shows: named, so that the message
+  // says which frame (exit 75, the frames before it on disk). The debug switch
+  // --debug-fail submit:N stands in for a lost device here.
+  const VkResult r = ctx_.inject(vk::Fault::kSubmit) ? VK_ERROR_DEVICE_LOST
+                                                     : ctx_.queue_submit2(ctx_.queue, 1, &submit, slot.fence);
+  if (r != VK_SUCCESS) vk::fail_while(r, "submitting frame " + std::to_string(frame_index));
   slot.pending = true;
 
   previous_pose_ = pose;
@@ -508,6 +572,16 @@ std::vector<FrameStats> Renderer::take_finished() {
 }
 
 FrameImages Renderer::read_back() const {
+  try {
+    return copy_back();
+  } catch (const std::bad_alloc&) {
+    throw TransientError("out of host memory copying frame " + std::to_string(last_stats_.frame) +
+                         "'s images to the host (" + std::to_string(settings_.width) + "x" +
+                         std::to_string(settings_.height) + ")");
+  }
+}
+
+FrameImages Renderer::copy_back() const {
   FrameImages out;
   out.width = settings_.width;
   out.height = settings_.height;

@@ -106,6 +106,7 @@ class Renderer {
   // With RenderSettings::count_rays: the rays cast since the renderer was made
   // (shared.h kRayCount*), complete for the frames finish() waited for.
   std::array<uint64_t, gpu::kRayCounts> ray_counts() const;
+  // Throws TransientError when the host has no memory for the copies.
   FrameImages read_back() const;
 
   const RenderSettings& settings() const { return settings_; }
@@ -125,8 +126,11 @@ class Renderer {
     uint32_t frame = 0;
   };
 
+  void create();  // the constructor's work: the pools, the frame slots, then create_size_dependent
   void create_size_dependent();
   void destroy_size_dependent();
+  FrameImages copy_back() const;
+  void release();  // everything the renderer made (the destructor, or a constructor that failed)
   void record_frame(Slot& slot, uint32_t slot_index, bool readback, bool dump, bool still, bool extra,
                     const PresentHook* present);
   FrameStats wait(Slot& slot);

@@ -44,10 +44,10 @@ std::vector<gpu::Light> lights_of(const Scene& scene) {
 }
 
 template <typename T>
-vk::Buffer upload(const vk::Context& ctx, const std::vector<T>& data, uint64_t& bytes) {
+vk::Buffer upload(const vk::Context& ctx, const std::vector<T>& data, uint64_t& bytes, const char* what) {
   // At least one element: a small scene binds these as stand-ins.
   const VkDeviceSize size = std::max<VkDeviceSize>(sizeof(T), data.size() * sizeof(T));
-  vk::Buffer b = vk::create_host_buffer(ctx, size, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT);
+  vk::Buffer b = vk::create_host_buffer(ctx, size, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, what);
   std::memset(b.mapped, 0, size);
   if (!data.empty()) std::memcpy(b.mapped, data.data(), data.size() * sizeof(T));
   bytes += size;
@@ -81,13 +81,15 @@ bool uses_bvh(const Scene& scene, SceneLayout layout) {
   return scene.spheres.size() >= kBvhSwitchSpheres;
 }
 
-SceneBuffers create_scene_buffers(const vk::Context& ctx, const Scene& scene, SceneLayout layout) {
-  SceneBuffers b;
+namespace {
+
+void fill_scene_buffers(const vk::Context& ctx, const Scene& scene, SceneLayout layout, SceneBuffers& b) {
   b.large = uses_bvh(scene, layout);
   const std::vector<gpu::Light> lights = lights_of(scene);
   b.light_count = uint32_t(lights.size());
 
-  b.block = vk::create_host_buffer(ctx, sizeof(gpu::SceneUniforms), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
+  b.block = vk::create_host_buffer(ctx, sizeof(gpu::SceneUniforms), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT,
+                                   "the scene block");
   b.bytes += sizeof(gpu::SceneUniforms);
   auto* block = static_cast<gpu::SceneUniforms*>(b.block.mapped);
   std::memset(block, 0, sizeof(*block));
@@ -102,11 +104,11 @@ SceneBuffers create_scene_buffers(const vk::Context& ctx, const Scene& scene, Sc
     }
     for (size_t i = 0; i < scene.materials.size(); ++i) block->materials[i] = to_gpu(scene.materials[i]);
     for (size_t i = 0; i < lights.size(); ++i) block->lights[i] = lights[i];
-    b.spheres = upload(ctx, std::vector<gpu::Sphere>{}, b.bytes);
-    b.materials = upload(ctx, std::vector<gpu::Material>{}, b.bytes);
-    b.lights = upload(ctx, std::vector<gpu::Light>{}, b.bytes);
-    b.bvh = upload(ctx, std::vector<gpu::BvhNode>{}, b.bytes);
-    return b;
+    b.spheres = upload(ctx, std::vector<gpu::Sphere>{}, b.bytes, "the scene's spheres");
+    b.materials = upload(ctx, std::vector<gpu::Material>{}, b.bytes, "the scene's materials");
+    b.lights = upload(ctx, std::vector<gpu::Light>{}, b.bytes, "the scene's lights");
+    b.bvh = upload(ctx, std::vector<gpu::BvhNode>{}, b.bytes, "the BVH");
+    return;
   }
   // The spheres in the BVH's leaf order: a chain vertex names sphere k + 1 of
   // this order, which only the shaders see.
@@ -118,13 +120,25 @@ SceneBuffers create_scene_buffers(const vk::Context& ctx, const Scene& scene, Sc
   }
   std::vector<gpu::Material> materials;
   for (const auto& m : scene.materials) materials.push_back(to_gpu(m));
-  b.spheres = upload(ctx, spheres, b.bytes);
-  b.materials = upload(ctx, materials, b.bytes);
-  b.lights = upload(ctx, lights, b.bytes);
-  b.bvh = upload(ctx, bvh.nodes, b.bytes);
+  b.spheres = upload(ctx, spheres, b.bytes, "the scene's spheres");
+  b.materials = upload(ctx, materials, b.bytes, "the scene's materials");
+  b.lights = upload(ctx, lights, b.bytes, "the scene's lights");
+  b.bvh = upload(ctx, bvh.nodes, b.bytes, "the BVH");
   b.bvh_nodes = uint32_t(bvh.nodes.size());
   b.bvh_depth = bvh.depth;
   b.bvh_build_ms = bvh.build_ms;
+}
+
+}  // namespace
+
+SceneBuffers create_scene_buffers(const vk::Context& ctx, const Scene& scene, SceneLayout layout) {
+  SceneBuffers b;
+  try {
+    fill_scene_buffers(ctx, scene, layout, b);
+  } catch (...) {
+    destroy(ctx, b);  // out of memory half-way: nothing is left behind
+    throw;
+  }
   return b;
 }
 

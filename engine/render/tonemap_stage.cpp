@@ -6,9 +6,7 @@
 
 namespace ag {
 
-TonemapStage create_tonemap_stage(const vk::Context& ctx, VkDescriptorPool pool,
-                                  const std::vector<VkBuffer>& frame_uniforms, const TonemapInputs& in,
-                                  const vk::Image& output) {
+TonemapStage create_tonemap_stage(const vk::Context& ctx) {
   TonemapStage st;
   const std::vector<VkDescriptorType> bindings = {
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kTmBindingFrame
@@ -18,6 +16,11 @@ TonemapStage create_tonemap_stage(const vk::Context& ctx, VkDescriptorPool pool,
   };
   st.from_image = vk::create_compute_pipeline(ctx, "tonemap.comp.spv", bindings, {{gpu::kSpecTmFromRaw, 0}});
   st.from_raw = vk::create_compute_pipeline(ctx, "tonemap.comp.spv", bindings, {{gpu::kSpecTmFromRaw, 1}});
+  return st;
+}
+
+void write_tonemap_sets(const vk::Context& ctx, TonemapStage& st, VkDescriptorPool pool,
+                        const std::vector<VkBuffer>& frame_uniforms, const TonemapInputs& in, const vk::Image& output) {
   st.sets = vk::allocate_sets(ctx, pool, st.from_image.set_layout, uint32_t(kTonemapInputs * frame_uniforms.size()));
   for (size_t i = 0; i < st.sets.size(); ++i) {
     // The raw input's set still binds an rgba32f image (never read there).
@@ -30,7 +33,6 @@ TonemapStage create_tonemap_stage(const vk::Context& ctx, VkDescriptorPool pool,
                               {gpu::kTmBindingRaw, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, in.raw->buffer},
                           });
   }
-  return st;
 }
 
 void record_tonemap(VkCommandBuffer cmd, const TonemapStage& st, uint32_t slot, uint32_t input, uint32_t width,

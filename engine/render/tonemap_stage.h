@@ -24,9 +24,10 @@ struct TonemapInputs {
   std::array<const vk::Image*, 2> history;  // rgba32f; without accumulation any rgba32f image (never read)
   const vk::Buffer* raw;
 };
-TonemapStage create_tonemap_stage(const vk::Context& ctx, VkDescriptorPool pool,
-                                  const std::vector<VkBuffer>& frame_uniforms, const TonemapInputs& in,
-                                  const vk::Image& output);
+// The pipelines first, the sets once the images exist.
+TonemapStage create_tonemap_stage(const vk::Context& ctx);
+void write_tonemap_sets(const vk::Context& ctx, TonemapStage& st, VkDescriptorPool pool,
+                        const std::vector<VkBuffer>& frame_uniforms, const TonemapInputs& in, const vk::Image& output);
 void record_tonemap(VkCommandBuffer cmd, const TonemapStage& st, uint32_t slot, uint32_t input, uint32_t width,
                     uint32_t height);
 void destroy(const vk::Context& ctx, TonemapStage& st);

@@ -14,7 +14,7 @@ enum ExitCode : int {
   kExitBadInput = 2,
   kExitNoDevice = 3,
   kExitTransient = 75,  // EX_TEMPFAIL: a lost device or memory; a scheduler may retry
-  kExitInterrupted = 130,
+  kExitInterrupted = 130,  // 128 + SIGINT; SIGTERM gives 143
 };
 
 // Input the user can fix: the message names the file and the field.

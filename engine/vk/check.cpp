@@ -55,4 +55,12 @@ void fail(VkResult r, const char* call, const char* file, int line) {
   throw VulkanError(what);
 }
 
+void fail_while(VkResult r, const std::string& doing) {
+  const std::string code = std::string(" (") + result_name(r) + ")";
+  if (r == VK_ERROR_OUT_OF_DEVICE_MEMORY) throw TransientError("out of device memory " + doing + code);
+  if (r == VK_ERROR_OUT_OF_HOST_MEMORY) throw TransientError("out of host memory " + doing + code);
+  if (r == VK_ERROR_DEVICE_LOST) throw TransientError("the device was lost " + doing + code);
+  throw VulkanError(doing + " failed" + code);
+}
+
 }  // namespace ag::vk

@@ -4,10 +4,17 @@
 
 #include <vulkan/vulkan.h>
 
+#include <string>
+
 namespace ag::vk {
 
 const char* result_name(VkResult r);
 [[noreturn]] void fail(VkResult r, const char* call, const char* file, int line);
+// For calls whose failure a user or a scheduler acts on (allocations, submits,
+// waits): the message says what was being done, "out of device memory
+// allocating the history colour (1920x1080 rgba32f, 31.6 MiB)". Out of memory
+// and a lost device throw TransientError (exit 75), the rest VulkanError.
+[[noreturn]] void fail_while(VkResult r, const std::string& doing);
 
 }  // namespace ag::vk
 

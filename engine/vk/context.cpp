@@ -200,6 +200,7 @@ VKAPI_ATTR VkBool32 VKAPI_CALL Context::on_message(VkDebugUtilsMessageSeverityFl
 
 Context::Context(const ContextOptions& options) {
   validation = options.validation;
+  for (int k = 0; k < 3; ++k) fail_at_[k] = options.fail_at[k];
   VkDebugUtilsMessengerCreateInfoEXT messenger{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
   messenger.messageSeverity =
       VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
@@ -245,6 +246,9 @@ Context::Context(const ContextOptions& options) {
   std::vector<const char*> extensions;
   if (!core13) extensions.push_back(VK_KHR_SYNCHRONIZATION_2_EXTENSION_NAME);
   if (surface) extensions.push_back(VK_KHR_SWAPCHAIN_EXTENSION_NAME);
+  // The heaps' budgets, for the memory check before the images are allocated.
+  memory_budget = has_device_extension(physical, VK_EXT_MEMORY_BUDGET_EXTENSION_NAME);
+  if (memory_budget) extensions.push_back(VK_EXT_MEMORY_BUDGET_EXTENSION_NAME);
 
   VkPhysicalDeviceSynchronization2Features sync2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SYNCHRONIZATION_2_FEATURES};
   sync2.synchronization2 = VK_TRUE;
@@ -289,6 +293,11 @@ Context::~Context() {
     destroy(instance, messenger_, nullptr);
   }
   if (instance) vkDestroyInstance(instance, nullptr);
+}
+
+bool Context::inject(Fault f) const {
+  const int k = int(f);
+  return ++calls_[k] == fail_at_[k];
 }
 
 uint32_t Context::find_memory_type(uint32_t type_bits, VkMemoryPropertyFlags wanted) const {

@@ -24,7 +24,15 @@ struct ContextOptions {
   std::function<VkSurfaceKHR(VkInstance)> create_surface;
   // The on-disk pipeline cache's folder: "" the default, "none" no file.
   std::string cache_dir;
+  // Debug (--debug-fail): the n-th (1-based; 0 never) call of a kind fails as
+  // if memory ran out or the device was lost, to test those paths.
+  uint32_t fail_at[3] = {0, 0, 0};  // indexed by Fault
 };
+
+// The calls a fault can be injected into: device-local and host-visible memory
+// allocations (VK_ERROR_OUT_OF_DEVICE_MEMORY, VK_ERROR_OUT_OF_HOST_MEMORY) and a
+// frame's queue submit (VK_ERROR_DEVICE_LOST).
+enum class Fault { kDeviceAlloc = 0, kHostAlloc = 1, kSubmit = 2 };
 
 struct DeviceInfo {
   uint32_t index = 0;
@@ -74,6 +82,13 @@ class Context {
 
   uint32_t find_memory_type(uint32_t type_bits, VkMemoryPropertyFlags wanted) const;
 
+  // VK_EXT_memory_budget is enabled: vkGetPhysicalDeviceMemoryProperties2
+  // reports each heap's budget and usage (vk/memory_budget.h).
+  bool memory_budget = false;
+
+  // Counts the calls of that kind; true when this one is the one to fail.
+  bool inject(Fault f) const;
+
   // Every pipeline is created through this cache; saved when the context goes.
   PipelineCache pipeline_cache;
 
@@ -84,6 +99,8 @@ class Context {
                                                    void* user);
   VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
   std::atomic<uint32_t> messages_{0};
+  uint32_t fail_at_[3] = {0, 0, 0};
+  mutable uint32_t calls_[3] = {0, 0, 0};
 };
 
 }  // namespace ag::vk

@@ -1,22 +1,50 @@
 #include "vk/resources.h"
 
+#include <cstdio>
+
 #include "vk/check.h"
 #include "vk/context.h"
 
 namespace ag::vk {
 namespace {
 
-// One allocation per resource: the engine has a few dozen, all long-lived.
-VkDeviceMemory allocate(const Context& ctx, const VkMemoryRequirements& req, VkMemoryPropertyFlags props) {
+std::string mib(VkDeviceSize bytes) {
+  char buf[32];
+  if (bytes < (1u << 20))
+    std::snprintf(buf, sizeof buf, "%.1f KiB", double(bytes) / 1024.0);
+  else
+    std::snprintf(buf, sizeof buf, "%.1f MiB", double(bytes) / double(1u << 20));
+  return buf;
+}
+
+const char* format_name(VkFormat f) {
+  switch (f) {
+    case VK_FORMAT_R32G32B32A32_SFLOAT: return "rgba32f";
+    case VK_FORMAT_R32_SFLOAT: return "r32f";
+    case VK_FORMAT_R32_UINT: return "r32ui";
+    case VK_FORMAT_R8G8B8A8_UNORM: return "rgba8";
+    default: return "image";
+  }
+}
+
+// One allocation per resource: the engine has a few dozen, all long-lived. A
+// failure names the resource (what) and its size: out of memory is exit 75.
+VkDeviceMemory allocate(const Context& ctx, const VkMemoryRequirements& req, VkMemoryPropertyFlags props,
+                        const std::string& what) {
   VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
   alloc.allocationSize = req.size;
   alloc.memoryTypeIndex = ctx.find_memory_type(req.memoryTypeBits, props);
   VkDeviceMemory memory = VK_NULL_HANDLE;
-  VK_CHECK(vkAllocateMemory(ctx.device, &alloc, nullptr, &memory));
+  const bool host = (props & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT) != 0;
+  VkResult r = ctx.inject(host ? Fault::kHostAlloc : Fault::kDeviceAlloc)
+                  ? (host ? VK_ERROR_OUT_OF_HOST_MEMORY : VK_ERROR_OUT_OF_DEVICE_MEMORY)
+                  : vkAllocateMemory(ctx.device, &alloc, nullptr, &memory);
+  if (r != VK_SUCCESS) fail_while(r, "allocating " + what);
   return memory;
 }
 
-Buffer create_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage, VkMemoryPropertyFlags props) {
+Buffer create_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage, VkMemoryPropertyFlags props,
+                     const std::string& what) {
   Buffer b;
   b.size = size;
   VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
@@ -26,21 +54,27 @@ Buffer create_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags u
   VK_CHECK(vkCreateBuffer(ctx.device, &info, nullptr, &b.buffer));
   VkMemoryRequirements req;
   vkGetBufferMemoryRequirements(ctx.device, b.buffer, &req);
-  b.memory = allocate(ctx, req, props);
+  try {
+    b.memory = allocate(ctx, req, props, what + " (" + mib(size) + ")");
+  } catch (...) {
+    vkDestroyBuffer(ctx.device, b.buffer, nullptr);
+    throw;
+  }
   VK_CHECK(vkBindBufferMemory(ctx.device, b.buffer, b.memory, 0));
   return b;
 }
 
 }  // namespace
 
-Buffer create_host_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage) {
-  Buffer b = create_buffer(ctx, size, usage, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT);
+Buffer create_host_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage, const std::string& what) {
+  Buffer b = create_buffer(ctx, size, usage, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT,
+                           what);
   VK_CHECK(vkMapMemory(ctx.device, b.memory, 0, VK_WHOLE_SIZE, 0, &b.mapped));
   return b;
 }
 
-Buffer create_device_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage) {
-  return create_buffer(ctx, size, usage, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
+Buffer create_device_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage, const std::string& what) {
+  return create_buffer(ctx, size, usage, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, what);
 }
 
 void destroy(const Context& ctx, Buffer& b) {
@@ -50,7 +84,16 @@ void destroy(const Context& ctx, Buffer& b) {
   b = Buffer{};
 }
 
-Image create_storage_image(const Context& ctx, uint32_t width, uint32_t height, VkFormat format) {
+uint32_t format_bytes(VkFormat f) {
+  switch (f) {
+    case VK_FORMAT_R32G32B32A32_SFLOAT: return 16;
+    case VK_FORMAT_R8G8B8A8_UNORM: return 4;
+    default: return 4;  // r32f, r32ui
+  }
+}
+
+Image create_storage_image(const Context& ctx, uint32_t width, uint32_t height, VkFormat format,
+                           const std::string& what) {
   Image img;
   img.format = format;
   img.width = width;
@@ -69,7 +112,14 @@ Image create_storage_image(const Context& ctx, uint32_t width, uint32_t height, 
   VK_CHECK(vkCreateImage(ctx.device, &info, nullptr, &img.image));
   VkMemoryRequirements req;
   vkGetImageMemoryRequirements(ctx.device, img.image, &req);
-  img.memory = allocate(ctx, req, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
+  try {
+    img.memory = allocate(ctx, req, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT,
+                          what + " (" + std::to_string(width) + "x" + std::to_string(height) + " " +
+                              format_name(format) + ", " + mib(req.size) + ")");
+  } catch (...) {
+    vkDestroyImage(ctx.device, img.image, nullptr);
+    throw;
+  }
   VK_CHECK(vkBindImageMemory(ctx.device, img.image, img.memory, 0));
   VkImageViewCreateInfo view{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
   view.image = img.image;

@@ -6,6 +6,7 @@
 #include <vulkan/vulkan.h>
 
 #include <cstddef>
+#include <string>
 
 namespace ag::vk {
 
@@ -20,10 +21,14 @@ struct Buffer {
 
 // Host-visible, coherent: used for uniforms, scene data and read-back. lavapipe
 // has only such memory, and on a GPU these buffers are small or read once.
-Buffer create_host_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage);
+// what names the buffer in the message when its memory cannot be had
+// ("out of device memory allocating WHAT (12.0 MiB)", exit 75).
+Buffer create_host_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage,
+                          const std::string& what = "a host buffer");
 void destroy(const Context& ctx, Buffer& b);
 // Device-local, for data the shaders alone read and write (copied out when read back).
-Buffer create_device_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage);
+Buffer create_device_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage,
+                            const std::string& what = "a device buffer");
 
 struct Image {
   VkImage image = VK_NULL_HANDLE;
@@ -34,7 +39,10 @@ struct Image {
 };
 
 // A device-local 2D storage image that can also be copied from (for read-back).
-Image create_storage_image(const Context& ctx, uint32_t width, uint32_t height, VkFormat format);
+Image create_storage_image(const Context& ctx, uint32_t width, uint32_t height, VkFormat format,
+                           const std::string& what = "an image");
+// Bytes a pixel of the formats the engine uses (for the memory check and messages).
+uint32_t format_bytes(VkFormat format);
 void destroy(const Context& ctx, Image& img);
 
 }  // namespace ag::vk
