@@ -34,7 +34,8 @@ spec:
       - action: Ignore
         onPodConditions:
           - type: DisruptionTarget
-      # Every other exit (1, 3 no usable device on that node, 130 interrupted) is counted too (the default).
+      # Every other exit (1, 3 no usable device on that node, 130 or 143 interrupted) is counted too (the
+      # default).
   template:
     spec:
       restartPolicy: Never   # required by podFailurePolicy: a failed pod is replaced, not restarted

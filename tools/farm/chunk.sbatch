@@ -23,7 +23,8 @@
 # (after the same pre-roll, so the same bytes), and one whose marker exists does nothing.
 #
 # Exit status: the renderer's (0 done, 2 bad input: never retry, 3 no usable device, 75 transient: retry,
-# 130 interrupted), or 2 when this script's own settings are wrong.
+# 130 or 143 interrupted by SIGINT or SIGTERM, e.g. at a time limit), or 2 when this script's own settings
+# are wrong.
 #
 #SBATCH --job-name=afterglow
 #SBATCH --ntasks=1
