@@ -19,6 +19,17 @@ if(AFTERGLOW_SANITIZE)
   add_compile_definitions(AFTERGLOW_SANITIZE=1)
 endif()
 
+# libFuzzer targets of the text parsers (tests/fuzz, tools/fuzz.sh): clang only. Everything
+# they link is instrumented for coverage and built with ASan and UBSan.
+option(AFTERGLOW_FUZZ "Build the libFuzzer targets of the text parsers (clang; cmake --preset fuzz)" OFF)
+if(AFTERGLOW_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "AFTERGLOW_FUZZ needs clang (libFuzzer): cmake --preset fuzz")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 find_package(Vulkan REQUIRED)
 find_package(OpenEXR REQUIRED)
 find_package(nlohmann_json REQUIRED)
@@ -120,4 +131,8 @@ endif()
 if(AFTERGLOW_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+
+if(AFTERGLOW_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

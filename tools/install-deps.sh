@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages Afterglow builds, tests and renders with.
-# Usage: tools/install-deps.sh [--headless] [--default-mesa] [--with-peer] [--with-farm]
+# Usage: tools/install-deps.sh [--headless] [--default-mesa] [--with-peer] [--with-fuzz] [--with-farm]
 #   --headless      leaves out GLFW, Xvfb and xdotool (no window, no viewer tests)
 #   --default-mesa  keeps Debian 12's own Mesa (22.3) instead of bookworm-backports' Mesa 25
 #   --with-peer     also the peer renderer, Mitsuba 3 (tools/mitsuba_peer.py), and its libllvm19
 #   --with-farm     also Slurm and munge (slurm-wlm, munge) and PyYAML for the farm test, which
 #                   starts its own single-node cluster (tests/farm, docs/farm.md)
+#   --with-fuzz     also clang and libFuzzer (clang-14, libclang-rt-14-dev) for tools/fuzz.sh
 #
 # Lavapipe, the CPU Vulkan driver in mesa-vulkan-drivers, is about twice as fast in Mesa 25
 # (bookworm-backports) as in Debian 12's Mesa 22.3: it skips branches no lane takes and it no
@@ -18,13 +19,15 @@ headless=0
 default_mesa=0
 peer=0
 farm=0
+fuzz=0
 for arg in "$@"; do
   case "$arg" in
     --headless) headless=1 ;;
     --default-mesa) default_mesa=1 ;;
     --with-peer) peer=1 ;;
     --with-farm) farm=1 ;;
-    *) echo "install-deps.sh: unknown option '$arg' (use --headless, --default-mesa, --with-peer, --with-farm)" >&2; exit 2 ;;
+    --with-fuzz) fuzz=1 ;;
+    *) echo "install-deps.sh: unknown option '$arg' (use --headless, --default-mesa, --with-peer, --with-fuzz, --with-farm)" >&2; exit 2 ;;
   esac
 done
 
@@ -47,6 +50,7 @@ fi
 ((peer)) && packages+=(libllvm19)
 # Their daemons are not used as installed: the farm test starts its own, with its own key and config.
 ((farm)) && packages+=(slurm-wlm munge python3-yaml)
+((fuzz)) && packages+=(clang-14 libclang-rt-14-dev)
 
 installed() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q "install ok installed"; }
 

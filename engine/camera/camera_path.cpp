@@ -64,12 +64,13 @@ CameraPath::Recorded read_settings(const json& j, const std::string& path) {
   return r;
 }
 
-std::vector<CameraPose> read_path_file(const std::string& path, CameraPath::Recorded& recorded) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot open camera-path file");
+}  // namespace
+
+std::vector<CameraPose> parse_camera_path_file(const std::string& text, const std::string& path,
+                                               CameraPath::Recorded& recorded) {
   json root;
   try {
-    root = json::parse(in);
+    root = json::parse(text);
   } catch (const json::exception& e) {
     throw InputError(path + ": malformed JSON: " + e.what());
   }
@@ -108,6 +109,17 @@ std::vector<CameraPose> read_path_file(const std::string& path, CameraPath::Reco
     poses.push_back(p);
   }
   return poses;
+}
+
+namespace {
+
+std::vector<CameraPose> read_path_file(const std::string& path, CameraPath::Recorded& recorded) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open camera-path file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) throw InputError(path + ": cannot read camera-path file");
+  return parse_camera_path_file(ss.str(), path, recorded);
 }
 
 }  // namespace

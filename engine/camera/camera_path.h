@@ -38,6 +38,11 @@ struct CameraPath {
 // Throws InputError naming flag (e.g. "--camera-path") on a bad spec or file.
 CameraPath parse_camera_path(const std::string& spec, const std::string& flag = "--camera-path");
 
+// The text of a camera-path file (what parse_camera_path reads from FILE): its
+// poses, and its "settings" into recorded. Throws InputError naming path.
+std::vector<CameraPose> parse_camera_path_file(const std::string& text, const std::string& path,
+                                               CameraPath::Recorded& recorded);
+
 // Writes poses (and, for a capture, the settings) as a camera-path file, atomically.
 void write_camera_path(const std::string& path, const std::vector<CameraPose>& poses,
                        const CameraPath::Recorded* settings = nullptr, const std::string& scene = "");

@@ -1,0 +1,21 @@
+# libFuzzer targets of every text parser (docs/reliability.md, "Fuzzing"); tools/fuzz.sh builds
+# and runs them. Only built with -DAFTERGLOW_FUZZ=ON (cmake --preset fuzz), by clang.
+
+# The flag-value parsers live beside the subcommands, not in the engine.
+add_library(afterglow_fuzz_cli STATIC
+  ${CMAKE_SOURCE_DIR}/tools/cli_common.cpp
+  ${CMAKE_SOURCE_DIR}/tools/render_flags.cpp
+  ${CMAKE_SOURCE_DIR}/tools/sequence.cpp)
+target_include_directories(afterglow_fuzz_cli PUBLIC ${CMAKE_SOURCE_DIR}/tools)
+target_link_libraries(afterglow_fuzz_cli PUBLIC afterglow_engine CLI11::CLI11)
+
+function(afterglow_fuzzer name)
+  add_executable(${name} ${name}.cpp)
+  target_compile_options(${name} PRIVATE -Wall -Wextra)
+  target_link_libraries(${name} PRIVATE afterglow_fuzz_cli)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+endfunction()
+
+afterglow_fuzzer(fuzz_scene)        # parse_scene, its limits, features, block fit, BVH build and traversal
+afterglow_fuzzer(fuzz_camera_path)  # the camera-path file, its poses and recorded settings
+afterglow_fuzzer(fuzz_flags)        # --size, --alpha, --accumulate, --reproject, --camera-path specs, --out patterns

@@ -1,0 +1,128 @@
+// The scene loader on arbitrary text: parse_scene, its limits (check_scene_counts),
+// and what a render does with the scene before the device sees it: the feature
+// mask, the choice of layout (uses_bvh, for every --scene-layout), the BVH of a
+// large layout and one traversal of it. A scene the loader accepts must hold
+// what scene.h promises, since the renderer never validates again.
+#include <algorithm>
+#include <cstdint>
+#include <cstring>
+#include <limits>
+#include <vector>
+
+#include "camera/camera.h"
+#include "fuzz_common.h"
+#include "render/scene_buffers.h"
+#include "scene/bvh.h"
+#include "scene/features.h"
+#include "scene/loader.h"
+#include "shared.h"
+
+namespace ag {
+namespace {
+
+void check_scene(const Scene& s) {
+  AG_FUZZ_CHECK(s.spheres.size() <= kMaxSceneSpheres);
+  AG_FUZZ_CHECK(s.planes.size() <= gpu::kMaxPlanes);
+  AG_FUZZ_CHECK(s.materials.size() <= kMaxSceneMaterials);
+  for (const auto& sp : s.spheres) {
+    AG_FUZZ_CHECK(sp.material < s.materials.size());
+    AG_FUZZ_CHECK(fuzz::finite(sp.center) && std::isfinite(sp.radius) && sp.radius > 0.0f);
+  }
+  for (const auto& pl : s.planes) {
+    AG_FUZZ_CHECK(pl.material < s.materials.size());
+    AG_FUZZ_CHECK(fuzz::finite(pl.normal) && std::isfinite(pl.offset));
+    AG_FUZZ_CHECK(std::fabs(glm::length(pl.normal) - 1.0f) < 1e-3f);  // "unit length"
+  }
+  for (const auto& m : s.materials) {
+    if (m.emissive) {
+      AG_FUZZ_CHECK(fuzz::finite(m.emission));
+      continue;
+    }
+    const float sum = m.w_diffuse + m.w_metal + m.w_dielectric;
+    AG_FUZZ_CHECK(std::isfinite(sum) && std::fabs(sum - 1.0f) < 1e-4f);
+    AG_FUZZ_CHECK(m.w_diffuse >= 0 && m.w_metal >= 0 && m.w_dielectric >= 0);
+    AG_FUZZ_CHECK(std::isfinite(m.ior) && m.ior > 0.0f && m.fuzz >= 0.0f && m.fuzz <= 1.0f);
+    AG_FUZZ_CHECK(std::isfinite(m.checker_size) && m.checker_size > 0.0f);
+  }
+  AG_FUZZ_CHECK(s.render.width >= 1 && s.render.height >= 1 && s.render.spp >= 1 && s.render.max_depth >= 1);
+  // The camera the raytrace stage is given: a finite, orthonormal basis.
+  const CameraBasis b = camera_basis(pose_from(s.camera), float(s.render.width) / float(s.render.height));
+  AG_FUZZ_CHECK(fuzz::finite(b.forward) && fuzz::finite(b.right) && fuzz::finite(b.up));
+  AG_FUZZ_CHECK(std::isfinite(b.half_w) && std::isfinite(b.half_h) && b.half_h > 0.0f);
+  AG_FUZZ_CHECK(fuzz::finite(b.top_left) && fuzz::finite(b.horizontal) && fuzz::finite(b.vertical));
+}
+
+// The hierarchy the shader walks: every sphere in exactly one leaf, children
+// inside the node array, never deeper than the traversal's stack.
+void check_bvh(const Bvh& bvh, size_t spheres) {
+  AG_FUZZ_CHECK(!bvh.nodes.empty());
+  AG_FUZZ_CHECK(bvh.order.size() == spheres);
+  if (spheres == 0) {  // one root that no ray enters
+    AG_FUZZ_CHECK(bvh.nodes.size() == 1 && bvh.depth == 1);
+    AG_FUZZ_CHECK(std::isinf(bvh.nodes[0].lo.x) && bvh.nodes[0].lo.x > 0 && bvh.nodes[0].hi.x > 0);
+    return;
+  }
+  AG_FUZZ_CHECK(bvh.depth >= 1 && bvh.depth <= gpu::kBvhMaxDepth);
+  std::vector<uint8_t> seen(spheres, 0);
+  for (uint32_t k : bvh.order) {
+    AG_FUZZ_CHECK(k < spheres && !seen[k]);
+    seen[k] = 1;
+  }
+  std::vector<std::pair<uint32_t, uint32_t>> stack = {{0, 1}};  // node, depth
+  size_t in_leaves = 0;
+  while (!stack.empty()) {
+    auto [node, depth] = stack.back();
+    stack.pop_back();
+    AG_FUZZ_CHECK(node < bvh.nodes.size() && depth <= bvh.depth);
+    uint32_t first, count;
+    std::memcpy(&first, &bvh.nodes[node].lo.w, 4);
+    std::memcpy(&count, &bvh.nodes[node].hi.w, 4);
+    if (count > 0) {
+      AG_FUZZ_CHECK(count <= gpu::kBvhLeafSize);
+      AG_FUZZ_CHECK(uint64_t(first) + count <= spheres);
+      in_leaves += count;
+    } else {
+      // An interior node names its first child; the two come after it.
+      AG_FUZZ_CHECK(first > node && uint64_t(first) + 1 < bvh.nodes.size());
+      stack.push_back({first, depth + 1});
+      stack.push_back({first + 1, depth + 1});
+    }
+  }
+  AG_FUZZ_CHECK(in_leaves == spheres);
+}
+
+void run(const std::string& text) {
+  Scene s = parse_scene(text, "fuzz.json");
+  check_scene(s);
+  const uint32_t f = scene_features(s);
+  AG_FUZZ_CHECK(!describe_features(f).empty());
+  (void)scene_has_specular(s);
+  bool built = false;
+  for (SceneLayout layout : {SceneLayout::kAuto, SceneLayout::kBlock, SceneLayout::kBvh}) {
+    bool large = false;
+    fuzz::guarded("uses_bvh", [&] { large = uses_bvh(s, layout); });
+    if (!large || built) continue;
+    built = true;
+    // As create_scene_buffers: the BVH over the scene's spheres, walked by the
+    // camera's centre ray the way the shader walks it.
+    const Bvh bvh = build_bvh(s.spheres);
+    check_bvh(bvh, s.spheres.size());
+    const CameraBasis b = camera_basis(pose_from(s.camera), float(s.render.width) / float(s.render.height));
+    const glm::vec3 dirs[] = {b.forward, {1, 0, 0}, {0, -1, 0}, {0, 0, 1}, glm::normalize(glm::vec3(-1, 1, -1))};
+    for (const glm::vec3& d : dirs)
+      for (float t_max : {1e30f, std::numeric_limits<float>::infinity()}) {
+        const CpuHit hit = closest_sphere_bvh(bvh, s.spheres, b.origin, d, t_max);
+        AG_FUZZ_CHECK(hit.sphere < int(s.spheres.size()));
+        if (s.spheres.empty()) AG_FUZZ_CHECK(hit.sphere == -1);
+      }
+  }
+}
+
+}  // namespace
+}  // namespace ag
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  const std::string text(reinterpret_cast<const char*>(data), size);
+  ag::fuzz::guarded("parse_scene", [&] { ag::run(text); });
+  return 0;
+}
