@@ -57,6 +57,7 @@ int run_dump(DumpCommand& c) {
   for (uint32_t f = 0; f <= last; ++f) {
     bool dump = wanted.count(f) > 0;
     renderer.submit_frame(job.pose(f), f, dump, dump);
+    renderer.take_finished();  // the dump reports no timings: dropped, so a long run holds none
     if (!dump) continue;
     renderer.finish();
     FrameImages img = renderer.read_back();

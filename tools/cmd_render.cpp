@@ -181,13 +181,17 @@ int run_render(RenderCommand& c) {
       renderer.finish();
       write_outputs(c.outputs, f, renderer.read_back(), c.layers);
     }
-    for (const auto& st : renderer.take_finished()) all.push_back(st);
+    // Every frame's stats only where they are reported: a long sequence keeps none.
+    const bool keep = c.stats || !c.frame_log.empty();
+    for (const auto& st : renderer.take_finished())
+      if (keep) all.push_back(st);
     ++done;
-    progress.frame_done(uint32_t(all.size()));
+    progress.frame_done(done);
     if (final) break;
   }
   renderer.finish();
-  for (const auto& st : renderer.take_finished()) all.push_back(st);
+  for (const auto& st : renderer.take_finished())
+    if (c.stats || !c.frame_log.empty()) all.push_back(st);
   progress.finish(done);
   if (c.stats) print_stats(ctx, job, renderer.scene_buffers(), all);
   if (!c.frame_log.empty()) write_frame_log(c.frame_log, ctx, job, all);

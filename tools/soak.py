@@ -183,6 +183,10 @@ def soak_view(a, work):
     if f"viewed {frames} frames" not in out:
         print(f"soak view: the viewer did not run {frames} frames\n{out}", file=sys.stderr)
         return 1
+    resizes = sum(1 for l in lines if " resize " in l)
+    if out.count("resized to") != resizes:
+        print(f"soak view: {out.count('resized to')} of {resizes} resizes happened\n{out}", file=sys.stderr)
+        return 1
     dumps = sorted(n for n in os.listdir(folder) if n.endswith("-dump.exr"))
     counted = history_nonfinite(os.path.join(folder, dumps[-1]))
     if a.verbose:

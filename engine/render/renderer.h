@@ -101,7 +101,8 @@ class Renderer {
 
   // Waits for every submitted frame; the stats of the last one.
   FrameStats finish();
-  // Stats of the frames finished since the last call, oldest first.
+  // Stats of the frames finished since the last call, oldest first. A frame
+  // loop calls it every frame, or the list grows with the run.
   std::vector<FrameStats> take_finished();
   // With RenderSettings::count_rays: the rays cast since the renderer was made
   // (shared.h kRayCount*), complete for the frames finish() waited for.
