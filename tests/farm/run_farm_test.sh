@@ -139,6 +139,8 @@ AccountingStorageType=accounting_storage/none
 JobCompType=jobcomp/none
 MpiDefault=none
 SwitchType=switch/none
+# Listen on 127.0.0.1 only, not on every address (the default).
+CommunicationParameters=NoCtldInAddrAny,NoInAddrAny
 MailProg=/bin/true
 SchedulerType=sched/builtin
 SelectType=select/cons_tres
