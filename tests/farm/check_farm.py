@@ -9,7 +9,7 @@ frame, chunks of 12, lavapipe), each with its margin:
     is already over both (0.0060, 0.495) and pre-roll 0 far over (0.42, 59);
   - a seam's step at most the largest step inside the two chunks around it, and at most SEAM_FACTOR times
     their median: the unbroken run's own steps at those frames are up to 1.07x the median (the steps inside
-    a chunk range from 0.6x to 1.9x it), with the default pre-roll up to 1.06x, with pre-roll 0 1.48x to
+    a chunk range from 0.7x to 1.9x it), with the default pre-roll up to 1.06x, with pre-roll 0 1.48x to
     1.60x, so 1.25 passes the first two with a margin and sees every seam of the third.
 """
 import argparse
