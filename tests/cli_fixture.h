@@ -50,7 +50,7 @@ class Cli : public ::testing::Test {
   }
 
   static std::string slurp(const std::string& p) {
-    std::ifstream in(p);
+    std::ifstream in(p, std::ios::binary);
     std::stringstream ss;
     ss << in.rdbuf();
     return ss.str();
@@ -77,5 +77,17 @@ class Cli : public ::testing::Test {
 
   fs::path dir_;
 };
+
+// A small scene of every kind of object: a diffuse plane, a glass sphere (a
+// specular chain), a spherical light, a constant sky.
+inline const char* kScene = R"({
+  "camera": {"position": [0, 1, 4], "look_at": [0, 0.5, 0], "vfov": 40},
+  "materials": {"g": {"diffuse": {"albedo": [0.5, 0.5, 0.5]}}, "s": {"dielectric": {"ior": 1.5}}},
+  "objects": [{"type": "plane", "normal": [0, 1, 0], "material": "g"},
+              {"type": "sphere", "center": [0, 0.5, 0], "radius": 0.5, "material": "s"}],
+  "lights": [{"type": "sphere", "center": [0, 3, 1], "radius": 0.5, "radiance": [20, 20, 20]}],
+  "sky": {"type": "constant", "radiance": [0.1, 0.12, 0.15]},
+  "render": {"width": 64, "height": 36, "spp": 2}
+})";
 
 }  // namespace ag::test

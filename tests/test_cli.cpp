@@ -23,15 +23,7 @@ namespace {
 using ag::test::Cli;
 using ag::test::Result;
 
-const char* kScene = R"({
-  "camera": {"position": [0, 1, 4], "look_at": [0, 0.5, 0], "vfov": 40},
-  "materials": {"g": {"diffuse": {"albedo": [0.5, 0.5, 0.5]}}, "s": {"dielectric": {"ior": 1.5}}},
-  "objects": [{"type": "plane", "normal": [0, 1, 0], "material": "g"},
-              {"type": "sphere", "center": [0, 0.5, 0], "radius": 0.5, "material": "s"}],
-  "lights": [{"type": "sphere", "center": [0, 3, 1], "radius": 0.5, "radiance": [20, 20, 20]}],
-  "sky": {"type": "constant", "radiance": [0.1, 0.12, 0.15]},
-  "render": {"width": 64, "height": 36, "spp": 2}
-})";
+using ag::test::kScene;
 
 std::string with(const std::string& from, const std::string& to) {
   std::string s = kScene;

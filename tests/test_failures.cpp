@@ -19,15 +19,7 @@ namespace {
 using ag::test::Cli;
 using ag::test::Result;
 
-const char* kScene = R"({
-  "camera": {"position": [0, 1, 4], "look_at": [0, 0.5, 0], "vfov": 40},
-  "materials": {"g": {"diffuse": {"albedo": [0.5, 0.5, 0.5]}}, "m": {"metal": {"albedo": [0.9, 0.9, 0.9]}}},
-  "objects": [{"type": "plane", "normal": [0, 1, 0], "material": "g"},
-              {"type": "sphere", "center": [0, 0.5, 0], "radius": 0.5, "material": "m"}],
-  "lights": [{"type": "sphere", "center": [0, 3, 1], "radius": 0.5, "radiance": [20, 20, 20]}],
-  "sky": {"type": "constant", "radiance": [0.1, 0.12, 0.15]},
-  "render": {"width": 64, "height": 36, "spp": 1}
-})";
+using ag::test::kScene;
 
 bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 

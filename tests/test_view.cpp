@@ -9,45 +9,20 @@
 #include <regex>
 #include <sstream>
 
+#include "cli_fixture.h"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-  int code;
-  std::string out, err;
-};
+using ag::test::Result;
 
-class View : public ::testing::Test {
+class View : public ag::test::Cli {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("afterglow-view-" + std::to_string(::getpid()) + "-" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& n) const { return (dir_ / n).string(); }
-  std::string write(const std::string& n, const std::string& text) const {
-    std::ofstream(path(n)) << text;
-    return path(n);
-  }
-  static std::string slurp(const std::string& p) {
-    std::ifstream in(p, std::ios::binary);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-  }
-  Result run(const std::string& cmd) const {
-    std::string full = cmd + " >" + path("o.txt") + " 2>" + path("e.txt");
-    int status = std::system(full.c_str());
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(path("o.txt")), slurp(path("e.txt"))};
-  }
   // The viewer in a virtual X server of its own.
   Result view(const std::string& args) const {
-    return run("xvfb-run -a -s '-screen 0 1280x1024x24' " AFTERGLOW_BIN " view " + args);
+    return run("view " + args, "xvfb-run -a -s '-screen 0 1280x1024x24'");
   }
-  fs::path dir_;
 };
 
 const std::string kScene = AFTERGLOW_SOURCE_DIR "/scenes/paper.json";
@@ -70,7 +45,7 @@ TEST_F(View, CaptureReplayedHeadlessGivesTheScreenshotsBytes) {
   EXPECT_NE(r.out.find("captured 36 frames"), std::string::npos) << r.out;
   ASSERT_TRUE(fs::exists(path("shots/view-0040.png"))) << r.out;
   ASSERT_TRUE(fs::exists(path("shots/view-0040.exr")));
-  Result replay = run(std::string(AFTERGLOW_BIN) + " render " + kScene + " --camera-path " + path("cap.json") +
+  Result replay = run("render " + kScene + " --camera-path " + path("cap.json") +
                       " --out " + path("replay.png"));
   ASSERT_EQ(replay.code, 0) << replay.err;
   // Same settings, seed, frame numbers, poses and history: identical bytes.

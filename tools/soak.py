@@ -49,10 +49,11 @@ def rss_kib(pid):
 
 def watch(cmd, folder, pattern, env=None):
     """Runs cmd; each time a file matching pattern appears in folder, samples
-    the process's RSS. Returns (exit code, [(frame, rss KiB)], stdout, stderr)."""
+    the process's RSS. Returns (exit code, [(frame, rss KiB)], stdout, stderr, seconds)."""
     rx = re.compile(pattern)
     out = tempfile.TemporaryFile()
     err = tempfile.TemporaryFile()
+    t0 = time.monotonic()
     p = subprocess.Popen(cmd, stdout=out, stderr=err, env=env)
     # The viewer runs under xvfb-run: sample the afterglow process itself.
     target = None
@@ -71,7 +72,7 @@ def watch(cmd, folder, pattern, env=None):
         time.sleep(0.005)
     out.seek(0)
     err.seek(0)
-    return p.returncode, sorted(samples), out.read().decode(), err.read().decode()
+    return p.returncode, sorted(samples), out.read().decode(), err.read().decode(), time.monotonic() - t0
 
 
 def find_afterglow(pid):
@@ -134,9 +135,7 @@ def soak_render(a, work):
     cmd = [a.afterglow, "dump", a.scene, "--size", a.size, "--frames", ",".join(map(str, listed)),
            "--camera-path", "orbit:0.5", "--accumulate", "reproject", "--debug-inject-nonfinite",
            "--cache-dir", "none", "--out", folder]
-    t0 = time.monotonic()
-    code, samples, out, err = watch(cmd, folder, r"frame_(\d+)\.exr$")
-    seconds = time.monotonic() - t0
+    code, samples, out, err, seconds = watch(cmd, folder, r"frame_(\d+)\.exr$")
     if code != 0:
         print(f"soak render: afterglow exited {code}\n{err}", file=sys.stderr)
         return 1
@@ -174,9 +173,7 @@ def soak_view(a, work):
     cmd = ["xvfb-run", "-a", "-s", "-screen 0 1280x1024x24", a.afterglow, "view", a.scene, "--size", a.size,
            "--camera-path", "orbit:0.5", "--accumulate", "reproject", "--debug-inject-nonfinite",
            "--present", "immediate", "--cache-dir", "none", "--script", script, "--out", folder]
-    t0 = time.monotonic()
-    code, samples, out, err = watch(cmd, folder, r"view-(\d+)-dump\.exr$")
-    seconds = time.monotonic() - t0
+    code, samples, out, err, seconds = watch(cmd, folder, r"view-(\d+)-dump\.exr$")
     if code != 0:
         print(f"soak view: the viewer exited {code}\n{out}\n{err}", file=sys.stderr)
         return 1
