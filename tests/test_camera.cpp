@@ -1,6 +1,8 @@
 // Camera math shared by the ray generation and the reprojection.
 #include <gtest/gtest.h>
 
+#include <string>
+
 #include "camera/camera.h"
 #include "camera/camera_path.h"
 #include "util/error.h"
@@ -93,6 +95,68 @@ TEST(CameraPath, CutsAreLargeJumps) {
   CameraPose c = a;
   c.vfov_deg = 60;
   EXPECT_TRUE(is_camera_cut(a, c, 0.5f));
+}
+
+// Found by fuzzing (tests/fuzz, docs/reliability.md "Fuzzing"): an amount that
+// is finite as a double but not as a float moved the camera by inf, and frame 0
+// by 0 * inf = NaN.
+TEST(CameraPath, AmountsPastFloatAreInputErrors) {
+  EXPECT_THROW(parse_camera_path("truck:22222222222222222222222222222222222222222222222222222222222222222222222222222"),
+               InputError);
+  EXPECT_THROW(parse_camera_path("dolly:-1e39"), InputError);
+  EXPECT_THROW(parse_camera_path("orbit:1e300"), InputError);
+  EXPECT_EQ(parse_camera_path("truck:3e38").amount, 3e38f);
+}
+
+std::string path_file(const std::string& settings, const std::string& pose, const std::string& version = "1") {
+  return R"({"format": "afterglow-camera-path", "version": )" + version + (settings.empty() ? "" : R"(, "settings": )" + settings) +
+         R"(, "frames": [)" + pose + "]}";
+}
+const std::string kPose = R"({"position": [0, 1, 4], "look_at": [0, 0.5, 0], "up": [0, 1, 0], "vfov": 40})";
+
+void expect_file_error(const std::string& text, std::initializer_list<const char*> parts) {
+  CameraPath::Recorded r;
+  try {
+    parse_camera_path_file(text, "p.json", r);
+    ADD_FAILURE() << "no error for: " << text.substr(0, 300);
+  } catch (const InputError& e) {
+    for (const char* p : parts) EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << p << " not in: " << e.what();
+  }
+}
+
+TEST(CameraPath, FileTextParsesInMemory) {
+  CameraPath::Recorded r;
+  auto poses = parse_camera_path_file(path_file(R"({"spp": 4, "alpha": 0.25, "seed": 7})", kPose + ", " + kPose), "p.json", r);
+  ASSERT_EQ(poses.size(), 2u);
+  EXPECT_EQ(poses[1].position, glm::vec3(0, 1, 4));
+  EXPECT_EQ(r.spp, 4u);
+  EXPECT_EQ(r.alpha, "0.25");
+  EXPECT_TRUE(r.has_seed);
+}
+
+// Found by review while fuzzing: settings.alpha as deep nested arrays overflowed
+// the stack (dump() recurses once per level); it is a string or a number.
+TEST(CameraPath, AlphaIsAStringOrANumber) {
+  const int depth = 100000;
+  expect_file_error(path_file(R"({"alpha": )" + std::string(depth, '[') + std::string(depth, ']') + "}", kPose),
+                    {"p.json: settings.alpha"});
+  expect_file_error(path_file(R"({"alpha": {"a": 1}})", kPose), {"settings.alpha"});
+  expect_file_error(path_file(R"({"alpha": true})", kPose), {"settings.alpha"});
+}
+
+// Found by review while fuzzing: 2^32 + 1 read as an int is 1.
+TEST(CameraPath, VersionIsExactlyOne) {
+  expect_file_error(path_file("", kPose, "4294967297"), {"p.json: version"});
+  expect_file_error(path_file("", kPose, "18446744073709551617"), {"p.json: version"});
+}
+
+// Found by fuzzing: a pose whose lengths overflow a float gave a NaN or zero
+// camera basis.
+TEST(CameraPath, PoseLengthsPastSinglePrecisionAreRefused) {
+  expect_file_error(path_file("", R"({"position": [3e38, 0, 0], "look_at": [-3e38, 0, 0], "up": [0, 1, 0], "vfov": 40})"),
+                    {"frames[0].look_at", "single precision"});
+  expect_file_error(path_file("", R"({"position": [0, 1, 4], "look_at": [0, 0.5, 0], "up": [3e38, 3e38, 3e38], "vfov": 40})"),
+                    {"frames[0].up", "single precision"});
 }
 
 }  // namespace

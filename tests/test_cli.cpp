@@ -594,3 +594,31 @@ TEST_F(Cli, PartialFootprintKeptOnlyWhenItsColourAgrees) {
   EXPECT_EQ(kept_rejected["1e30"].second, 0u);
   EXPECT_EQ(kept_rejected["1e30"].first, kept_rejected["1"].second) << "the same partial footprints, all kept";
 }
+
+// Found by fuzzing (tests/fuzz, docs/reliability.md "Fuzzing"): with no sphere
+// and --scene-layout bvh, the shader's BVH traversal never ended (the root, an
+// empty leaf, read as an interior node whose first child is itself). The image
+// is the block layout's; the timeout turns a regression into a failure, not a hang.
+TEST_F(Cli, NoSphereSceneRendersUnderTheBvhLayout) {
+  std::string scene = write("scene.json", R"({"camera": {"position": [0, 1, 4], "look_at": [0, 0.5, 0], "vfov": 40},
+    "materials": {"g": {"diffuse": {"albedo": [0.5, 0.5, 0.5]}}},
+    "objects": [{"type": "plane", "normal": [0, 1, 0], "material": "g"}],
+    "sky": {"type": "constant", "radiance": [1, 1, 1]}})");
+  for (const char* layout : {"bvh", "block"}) {
+    Result r = run("render " + scene + " --size 16x16 --spp 2 --scene-layout " + layout + " --out " +
+                       path(std::string(layout) + ".png"),
+                   "timeout -s KILL 120");
+    ASSERT_EQ(r.code, 0) << layout << ": " << r.err;
+  }
+  EXPECT_EQ(slurp(path("bvh.png")), slurp(path("block.png")));
+}
+
+// Found by fuzzing: an alpha that rounds to 0 as a float (1e-50) was taken as
+// auto; and a file's settings.alpha with a NUL was read up to it.
+TEST_F(Cli, AlphaThatIsNotANumberInRangeIsBadInput) {
+  std::string scene = write("scene.json", kScene);
+  expect_bad_input("render " + scene + " --frames 2 --alpha 1e-50 --out " + path("o.exr"), {"--alpha", "1e-50"});
+  std::string file = write("scene-path.json", R"({"format": "afterglow-camera-path", "version": 1, "settings": {"alpha": "0.5\u0000x"},
+    "frames": [{"position": [0, 1, 4], "look_at": [0, 0.5, 0], "up": [0, 1, 0], "vfov": 40}]})");
+  expect_bad_input("render " + scene + " --camera-path " + file + " --out " + path("o.exr"), {"settings.alpha"});
+}

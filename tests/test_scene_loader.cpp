@@ -2,8 +2,12 @@
 // InputError naming the file and the field.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
+#include <limits>
 
+#include "render/scene_buffers.h"
+#include "scene/bvh.h"
 #include "scene/features.h"
 #include "scene/loader.h"
 #include "shared.h"
@@ -173,6 +177,66 @@ TEST(SceneLoader, TooManyLightsOrPlanes) {
   for (int i = 0; i < 17; ++i)
     planes += R"({"type": "plane", "normal": [0, 1, 0], "offset": 0, "material": "s"}, )";
   expect_error(replaced(R"("objects": [)", "\"objects\": [" + planes), {"objects", "at most 16 planes"});
+}
+
+// Found by fuzzing (tests/fuzz, docs/reliability.md "Fuzzing"): lengths whose
+// squares overflow a float gave the renderer a NaN camera basis, or a zero
+// plane normal, from a scene the loader had accepted.
+TEST(SceneLoader, LengthsPastSinglePrecisionAreRefused) {
+  expect_error(replaced(R"("position": [0, 1, 4], "look_at": [0, 0.5, 0])", R"("position": [3e38, 0, 0], "look_at": [-3e38, 0, 0])"),
+               {"camera.look_at", "single precision"});
+  expect_error(replaced(R"("look_at": [0, 0.5, 0])", R"("look_at": [0, 0.5, 1e20])"), {"camera.look_at", "single precision"});
+  expect_error(replaced(R"("up": [0, 1, 0])", R"("up": [0, 1e-22, 0])"), {"camera.up", "single precision"});
+  expect_error(replaced(R"("normal": [0, 2, 0])", R"("normal": [3e38, 3e38, 0])"), {"objects[0].normal", "single precision"});
+  // Far, but within range.
+  Scene far = parse_scene(replaced(R"("look_at": [0, 0.5, 0])", R"("look_at": [0, 0.5, -1e15])"), "far.json");
+  EXPECT_EQ(far.camera.look_at.z, -1e15f);
+  Scene big = parse_scene(replaced(R"("normal": [0, 2, 0])", R"("normal": [0, 1e18, 0])"), "big.json");
+  EXPECT_FLOAT_EQ(big.planes[0].normal.y, 1.0f);
+}
+
+// Found by fuzzing: a scene with no sphere under --scene-layout bvh had a BVH
+// whose root (count 0) read as an interior node with children 0 and 1: past the
+// end of the node array, and on the device a traversal that never ended.
+TEST(SceneLoader, NoSphereBvhIsARootNoRayEnters) {
+  Scene s = parse_scene(R"({"camera": {"position": [0, 1, 4], "look_at": [0, 0.5, 0], "vfov": 40},
+    "materials": {"g": {"diffuse": {"albedo": [0.5, 0.5, 0.5]}}},
+    "objects": [{"type": "plane", "normal": [0, 1, 0], "material": "g"}],
+    "sky": {"type": "constant", "radiance": [1, 1, 1]}})", "planes.json");
+  ASSERT_TRUE(s.spheres.empty());
+  EXPECT_TRUE(uses_bvh(s, SceneLayout::kBvh));
+  Bvh bvh = build_bvh(s.spheres);
+  ASSERT_EQ(bvh.nodes.size(), 1u);
+  EXPECT_EQ(bvh.depth, 1u);
+  for (glm::vec3 d : {glm::vec3(0, 0, -1), glm::vec3(1, 0, 0), glm::vec3(0, 1, 0), glm::normalize(glm::vec3(1, 1, 1)),
+                      glm::normalize(glm::vec3(-1, -2, 3))})
+    for (float t_max : {1e30f, std::numeric_limits<float>::infinity()})
+      EXPECT_EQ(closest_sphere_bvh(bvh, s.spheres, s.camera.position, d, t_max).sphere, -1);
+}
+
+// Found by fuzzing: centres at +-3e38 made the centroid extent overflow, and the
+// SAH bin of a centroid (0 * inf = NaN) an undefined cast to int that indexed
+// far outside the bins. The tree is still built, and finds what brute force does.
+TEST(SceneLoader, BvhOfCentresAtTheEdgeOfFloat) {
+  std::string objects;
+  for (int i = 0; i < 20; ++i) {
+    const char* x = i % 3 == 0 ? "3e38" : i % 3 == 1 ? "-3e38" : "0";
+    objects += std::string(i ? ", " : "") + R"({"type": "sphere", "center": [)" + x + ", " + std::to_string(i) +
+               R"(, -2], "radius": 0.4, "material": "g"})";
+  }
+  Scene s = parse_scene(replaced(R"("objects": [{"type": "plane", "normal": [0, 2, 0], "offset": 0, "material": "g"},
+              {"type": "sphere", "center": [0, 0.5, 0], "radius": 0.5, "material": "s"}])",
+                                 "\"objects\": [" + objects + "]"),
+                        "edge.json");
+  Bvh bvh = build_bvh(s.spheres);
+  EXPECT_LE(bvh.depth, gpu::kBvhMaxDepth);
+  std::vector<uint32_t> order = bvh.order;
+  std::sort(order.begin(), order.end());
+  for (uint32_t i = 0; i < order.size(); ++i) EXPECT_EQ(order[i], i);
+  for (int y = 0; y < 21; ++y) {
+    const glm::vec3 o(0, float(y), 4), d(0, 0, -1);
+    EXPECT_EQ(closest_sphere_bvh(bvh, s.spheres, o, d, 1e30f).sphere, closest_sphere_brute(s.spheres, o, d, 1e30f).sphere) << y;
+  }
 }
 
 }  // namespace

@@ -91,7 +91,9 @@ float parse_alpha(const std::string& flag, const std::string& v) {
   if (v == "auto") return 0.0f;
   char* end = nullptr;
   double a = std::strtod(v.c_str(), &end);
-  if (v.empty() || *end != '\0' || !(a > 0.0 && a <= 1.0))
+  // The float must be > 0 too: 1e-50 would round to 0, which is auto. A file's
+  // settings.alpha may hold a NUL ("0.5\u0000x"), which strtod stops at.
+  if (v.empty() || end != v.c_str() + v.size() || !(a > 0.0 && a <= 1.0) || !(float(a) > 0.0f))
     throw InputError(flag + ": expected auto or a number in (0, 1], got \"" + v + "\"");
   return float(a);
 }

@@ -18,6 +18,14 @@ CameraBasis camera_basis(const CameraPose& pose, float aspect) {
   return b;
 }
 
+const char* camera_basis_fault(const CameraPose& pose) {
+  const CameraBasis b = camera_basis(pose, 1.0f);
+  auto unit = [](glm::vec3 v) { return std::fabs(glm::length(v) - 1.0f) < 1e-3f; };  // false for NaN
+  if (!unit(b.forward)) return "look_at";
+  if (!unit(b.right) || !unit(b.up)) return "up";
+  return nullptr;
+}
+
 glm::vec3 ray_direction(const CameraBasis& b, float px, float py, float width, float height) {
   return glm::normalize(b.top_left + (px / width) * b.horizontal + (py / height) * b.vertical);
 }

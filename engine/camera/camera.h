@@ -30,6 +30,13 @@ struct CameraBasis {
 
 CameraBasis camera_basis(const CameraPose& pose, float aspect);
 
+// What keeps camera_basis(pose) from being finite and orthonormal, as the key
+// to blame: "look_at" (the view direction cannot be normalised) or "up" (the
+// right axis cannot); nullptr when it is. Beyond the zero and parallel cases
+// the loaders reject first, a length past about 1e19 (or below 1e-19) does it:
+// its square overflows (or underflows) single precision.
+const char* camera_basis_fault(const CameraPose& pose);
+
 // Unit direction of the ray through continuous pixel coordinates (px, py), the
 // top-left corner being (0, 0) and pixel centres at half-integers.
 glm::vec3 ray_direction(const CameraBasis& b, float px, float py, float width, float height);

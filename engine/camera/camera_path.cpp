@@ -54,7 +54,13 @@ CameraPath::Recorded read_settings(const json& j, const std::string& path) {
     if (!j["accumulate"].is_string()) throw InputError(path + ": settings.accumulate: must be a string");
     r.accumulate = j["accumulate"].get<std::string>();
   }
-  if (j.contains("alpha")) r.alpha = j["alpha"].is_string() ? j["alpha"].get<std::string>() : j["alpha"].dump();
+  if (j.contains("alpha")) {
+    // A number is kept as its text; an array or object is refused before dump(), which
+    // recurses once per level of nesting (a deep one overflowed the stack).
+    if (!j["alpha"].is_string() && !j["alpha"].is_number())
+      throw InputError(path + ": settings.alpha: must be \"auto\" or a number in (0, 1], as a string or a number");
+    r.alpha = j["alpha"].is_string() ? j["alpha"].get<std::string>() : j["alpha"].dump();
+  }
   if (j.contains("exposure")) {
     if (!j["exposure"].is_number() || !(std::fabs(j["exposure"].get<double>()) <= 64.0))
       throw InputError(path + ": settings.exposure: must be a number of stops in [-64, 64]");
@@ -80,7 +86,7 @@ std::vector<CameraPose> parse_camera_path_file(const std::string& text, const st
   for (auto it = root.begin(); it != root.end(); ++it)
     if (it.key() != "format" && it.key() != "version" && it.key() != "frames" && it.key() != "settings")
       throw InputError(path + ": " + it.key() + ": unknown field (allowed: format, version, frames, settings)");
-  if (!root.contains("version") || !root["version"].is_number_integer() || root["version"].get<int>() != 1)
+  if (!root.contains("version") || !root["version"].is_number_integer() || root["version"].get<int64_t>() != 1)
     throw InputError(path + ": version: must be the number 1");
   if (root.contains("settings")) recorded = read_settings(root["settings"], path);
   if (!root.contains("frames") || !root["frames"].is_array() || root["frames"].empty())
@@ -104,8 +110,13 @@ std::vector<CameraPose> parse_camera_path_file(const std::string& text, const st
     if (!(p.vfov_deg > 0 && p.vfov_deg < 180)) throw InputError(where + ".vfov: must be in (0, 180) degrees");
     glm::vec3 view = p.look_at - p.position;
     if (!(glm::length(view) > 0)) throw InputError(where + ".look_at: must differ from position");
+    // The renderer's basis (camera_basis): a length past about 1e19 overflows its square.
+    const char* fault = camera_basis_fault(p);
+    const std::string range = ": out of the range single precision can normalise (lengths about 1e-19 to 1e19)";
+    if (fault && std::string(fault) == "look_at") throw InputError(where + ".look_at" + range);
     if (glm::length(glm::cross(glm::normalize(view), p.up)) < 1e-6f)
       throw InputError(where + ".up: must not be zero or parallel to the view direction");
+    if (fault) throw InputError(where + ".up" + range);
     poses.push_back(p);
   }
   return poses;
@@ -172,7 +183,8 @@ CameraPath parse_camera_path(const std::string& spec, const std::string& flag) {
       if (kind != name) continue;
       char* end = nullptr;
       double v = std::strtod(value.c_str(), &end);
-      if (value.empty() || *end != '\0' || !std::isfinite(v))
+      // Finite as a float too: truck:1e39 would move by inf, and frame 0 by 0 * inf = NaN.
+      if (value.empty() || *end != '\0' || !std::isfinite(v) || !std::isfinite(float(v)))
         throw InputError(flag + ": " + spec + ": expected a finite number after '" + kind + ":'");
       path.kind = k;
       path.amount = float(v);

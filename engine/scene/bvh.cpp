@@ -77,7 +77,10 @@ struct Builder {
       std::array<uint32_t, kBins> bin_count{};
       const float scale = kBins / extent[axis];
       auto bin_of = [&](uint32_t s) {
-        return std::min(kBins - 1, int((centroids[s][axis] - cbox.lo[axis]) * scale));
+        // A centroid extent past FLT_MAX makes scale 0 and c - lo may be inf; a denormal one
+        // makes scale inf: 0 * inf is NaN, and its cast to int undefined. NaN goes to bin 0.
+        const float x = (centroids[s][axis] - cbox.lo[axis]) * scale;
+        return x >= 0.0f ? std::min(kBins - 1, int(std::min(x, float(kBins)))) : 0;
       };
       for (uint32_t i = begin; i < end; ++i) {
         int b = bin_of(order[i]);
@@ -176,6 +179,18 @@ Bvh build_bvh(const std::vector<SphereObject>& spheres) {
   for (uint32_t i = 0; i < bvh.order.size(); ++i) bvh.order[i] = i;
   bvh.nodes.reserve(2 * spheres.size() + 1);
   bvh.nodes.resize(1);
+  if (spheres.empty()) {
+    // No sphere (a scene of planes with --scene-layout bvh): a root whose box
+    // no ray enters, as the traversals test the root first. The empty Box
+    // would not do: the slab test reads lo = +inf, hi = -inf as all of space,
+    // and a count of 0 makes the root an interior node with children 0 and 1,
+    // a loop past the end of the array.
+    const float inf = std::numeric_limits<float>::infinity();
+    bvh.nodes[0].lo = glm::vec4(inf, inf, inf, bits_to_float(0));
+    bvh.nodes[0].hi = glm::vec4(inf, inf, inf, bits_to_float(0));
+    bvh.depth = 1;
+    return bvh;
+  }
   Builder b{boxes, centroids, bvh.order, bvh.nodes};
   b.build(0, 0, uint32_t(spheres.size()), 1);
   bvh.depth = b.max_depth;

@@ -7,6 +7,7 @@
 #include <set>
 #include <sstream>
 
+#include "camera/camera.h"
 #include "shared.h"
 #include "util/error.h"
 
@@ -109,9 +110,14 @@ CameraDesc read_camera(const Reader& r, const json& j) {
   glm::vec3 view = c.look_at - c.position;
   if (glm::length(view) <= 0.0f) r.fail("camera.look_at", "must differ from camera.position");
   if (glm::length(c.up) <= 0.0f) r.fail("camera.up", "must not be zero");
+  // The renderer's basis (camera_basis): a length past about 1e19 overflows its square.
+  const char* fault = camera_basis_fault(pose_from(c));
+  const char* range = "out of the range single precision can normalise (lengths about 1e-19 to 1e19)";
+  if (fault && std::string(fault) == "look_at") r.fail("camera.look_at", range);
   // A camera basis needs up and the view direction to span a plane.
   glm::vec3 side = glm::cross(glm::normalize(view), glm::normalize(c.up));
   if (glm::length(side) < 1e-6f) r.fail("camera.up", "must not be parallel to the view direction");
+  if (fault) r.fail("camera.up", range);
   return c;
 }
 
@@ -270,6 +276,8 @@ Scene parse_scene(const std::string& text, const std::string& path) {
       glm::vec3 n = r.vec3(r.required(o, f, "normal"), f + ".normal");
       if (!(glm::length(n) > 0.0f)) r.fail(f + ".normal", "must not be zero");
       pl.normal = glm::normalize(n);
+      if (!(std::fabs(glm::length(pl.normal) - 1.0f) < 1e-3f))
+        r.fail(f + ".normal", "out of the range single precision can normalise (lengths about 1e-19 to 1e19)");
       pl.offset = optional_number(r, o, f, "offset", 0.0f);
       pl.material = m->second;
       s.planes.push_back(pl);

@@ -14,7 +14,8 @@ namespace {
 
 void check_basis(const CameraPose& p, float aspect) {
   const CameraBasis b = camera_basis(p, aspect);
-  AG_FUZZ_CHECK(fuzz::finite(b.forward) && fuzz::finite(b.right) && fuzz::finite(b.up));
+  AG_FUZZ_CHECK(fuzz::unit(b.forward) && fuzz::unit(b.right) && fuzz::unit(b.up));
+  AG_FUZZ_CHECK(std::fabs(glm::dot(b.forward, b.right)) < 1e-3f && std::fabs(glm::dot(b.forward, b.up)) < 1e-3f);
   AG_FUZZ_CHECK(std::isfinite(b.half_w) && std::isfinite(b.half_h) && b.half_h > 0.0f);
 }
 

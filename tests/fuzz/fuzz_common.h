@@ -41,6 +41,7 @@ void guarded(const char* name, F&& body) {
 }
 
 inline bool finite(glm::vec3 v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+inline bool unit(glm::vec3 v) { return finite(v) && std::fabs(glm::length(v) - 1.0f) < 1e-3f; }
 
 }  // namespace ag::fuzz
 
