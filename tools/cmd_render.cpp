@@ -122,6 +122,9 @@ std::string done_marker(const RenderCommand& c, uint32_t a, uint32_t b) {
 }
 
 int run_render(RenderCommand& c) {
+  // First: a signal while the device and the pipelines are made (seconds on
+  // lavapipe) still ends the run after one whole frame, not half-way.
+  install_interrupt_handler();
   Job job = make_job(c.flags);
   std::string stem = std::filesystem::path(c.flags.scene).stem().string();
   if (c.outputs.empty()) c.outputs = {"out/" + stem + ".exr", "out/" + stem + ".png"};
@@ -165,7 +168,6 @@ int run_render(RenderCommand& c) {
 
   vk::Context ctx(c.flags.device.options());
   Renderer renderer(ctx, job.scene, job.settings);
-  install_interrupt_handler();
   Progress progress(last - begin + 1);
   std::vector<FrameStats> all;
   uint32_t done = 0;
