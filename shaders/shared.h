@@ -284,7 +284,9 @@ struct Light {
 };
 
 // lo.w: the first child (interior node) or the first sphere (leaf); hi.w: the
-// leaf's sphere count, 0 for an interior node; both uint bits in a float.
+// leaf's sphere count, 0 for an interior node; both uint bits in a float. The
+// traversal carries the two as one uint, first << 4 | count (trace.glsl
+// bvh_ref): first stays below 2^28 (at most 2^25 spheres, twice as many nodes).
 struct BvhNode {
   vec4 lo;  // xyz the box's minimum corner
   vec4 hi;  // xyz its maximum

@@ -46,6 +46,13 @@ float intersect_box(BvhNode n, vec3 o, vec3 inv_d, float t_max) {
   return enter <= exit ? enter : kInfinity;
 }
 
+// A node as the traversal carries it: its first child (interior) or first
+// sphere (leaf) and its leaf count, packed in one uint (first << 4 | count;
+// the count is at most kBvhLeafSize, first below 2^28). The traversal never
+// reads a node it visits, only its children, which lie side by side: a visit
+// reads two nodes (the children's boxes), not three.
+uint bvh_ref(BvhNode n) { return (floatBitsToUint(n.lo.w) << 4u) | floatBitsToUint(n.hi.w); }
+
 // The nearest sphere through the BVH (a large scene): children are tested
 // from their parent, the nearer visited next and the other pushed with its
 // entry distance, skipped when popped behind the nearest hit so far. One loop
@@ -60,12 +67,12 @@ void closest_sphere_bvh(vec3 o, vec3 d, inout float best_t, inout vec4 best_cr, 
   uint stack[kBvhMaxDepth];
   float stack_t[kBvhMaxDepth];
   uint sp = 0u;
-  uint idx = 0u;
-  float t_idx = intersect_box(bvh_nodes[0], o, inv_d, best_t);  // the entry distance of node idx
+  BvhNode root = bvh_nodes[0];
+  uint ref = bvh_ref(root);
+  float t_ref = intersect_box(root, o, inv_d, best_t);  // the entry distance of node ref
   while (true) {
-    if (t_idx < best_t) {
-      BvhNode n = bvh_nodes[idx];
-      uint first = floatBitsToUint(n.lo.w), count = floatBitsToUint(n.hi.w);
+    if (t_ref < best_t) {
+      uint first = ref >> 4u, count = ref & 15u;
       if (count > 0u) {
         for (uint j = 0u; j < kBvhLeafSize; ++j) {
           if (j < count) {
@@ -81,15 +88,17 @@ void closest_sphere_bvh(vec3 o, vec3 d, inout float best_t, inout vec4 best_cr, 
           }
         }
       } else {
-        float ta = intersect_box(bvh_nodes[first], o, inv_d, best_t);
-        float tb = intersect_box(bvh_nodes[first + 1u], o, inv_d, best_t);
-        uint a = first, b = first + 1u;
+        BvhNode na = bvh_nodes[first], nb = bvh_nodes[first + 1u];
+        float ta = intersect_box(na, o, inv_d, best_t);
+        float tb = intersect_box(nb, o, inv_d, best_t);
+        uint a = bvh_ref(na), b = bvh_ref(nb);
         if (tb < ta) {
           float tt = ta;
           ta = tb;
           tb = tt;
-          a = first + 1u;
-          b = first;
+          uint r = a;
+          a = b;
+          b = r;
         }
         if (ta != kInfinity) {
           if (tb != kInfinity) {
@@ -97,16 +106,16 @@ void closest_sphere_bvh(vec3 o, vec3 d, inout float best_t, inout vec4 best_cr, 
             stack_t[sp] = tb;
             ++sp;
           }
-          idx = a;
-          t_idx = ta;
+          ref = a;
+          t_ref = ta;
           continue;
         }
       }
     }
     if (sp == 0u) break;
     --sp;
-    idx = stack[sp];
-    t_idx = stack_t[sp];
+    ref = stack[sp];
+    t_ref = stack_t[sp];
   }
 }
 
@@ -116,12 +125,12 @@ bool sphere_blocks_bvh(vec3 o, vec3 d, float t_max) {
   vec3 inv_d = 1.0 / d;
   uint stack[kBvhMaxDepth];
   uint sp = 0u;
-  uint idx = 0u;
-  bool visit = intersect_box(bvh_nodes[0], o, inv_d, t_max) != kInfinity;
+  BvhNode root = bvh_nodes[0];
+  uint ref = bvh_ref(root);
+  bool visit = intersect_box(root, o, inv_d, t_max) != kInfinity;
   while (true) {
     if (visit) {
-      BvhNode n = bvh_nodes[idx];
-      uint first = floatBitsToUint(n.lo.w), count = floatBitsToUint(n.hi.w);
+      uint first = ref >> 4u, count = ref & 15u;
       if (count > 0u) {
         for (uint j = 0u; j < kBvhLeafSize; ++j) {
           if (j < count) {
@@ -130,21 +139,22 @@ bool sphere_blocks_bvh(vec3 o, vec3 d, float t_max) {
           }
         }
       } else {
-        bool a = intersect_box(bvh_nodes[first], o, inv_d, t_max) != kInfinity;
-        bool b = intersect_box(bvh_nodes[first + 1u], o, inv_d, t_max) != kInfinity;
+        BvhNode na = bvh_nodes[first], nb = bvh_nodes[first + 1u];
+        bool a = intersect_box(na, o, inv_d, t_max) != kInfinity;
+        bool b = intersect_box(nb, o, inv_d, t_max) != kInfinity;
         if (a || b) {
           if (a && b) {
-            stack[sp] = first + 1u;
+            stack[sp] = bvh_ref(nb);
             ++sp;
           }
-          idx = a ? first : first + 1u;
+          ref = a ? bvh_ref(na) : bvh_ref(nb);
           continue;
         }
       }
     }
     if (sp == 0u) break;
     --sp;
-    idx = stack[sp];
+    ref = stack[sp];
     visit = true;
   }
   return false;

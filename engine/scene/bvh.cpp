@@ -214,21 +214,25 @@ CpuHit closest_sphere_brute(const std::vector<SphereObject>& spheres, glm::vec3 
 
 CpuHit closest_sphere_bvh(const Bvh& bvh, const std::vector<SphereObject>& spheres, glm::vec3 o, glm::vec3 d,
                           float t_max) {
-  // trace.glsl's traversal, step for step: one node a turn, its children
-  // tested from it, the nearer visited next and the other pushed with its
-  // entry distance, skipped when popped behind the closest hit.
+  // trace.glsl's traversal, step for step: one node a turn, carried as its
+  // first child or sphere and its count (bvh_ref: first << 4 | count, never
+  // read again), its children tested from it, the nearer visited next and the
+  // other pushed with its entry distance, skipped when popped behind the
+  // closest hit.
   CpuHit h;
   h.t = t_max;
   const glm::vec3 inv_d = 1.0f / d;
+  const float inf = std::numeric_limits<float>::infinity();
+  auto ref_of = [](const gpu::BvhNode& n) { return (float_to_bits(n.lo.w) << 4) | float_to_bits(n.hi.w); };
+  if (bvh.nodes.empty()) return CpuHit{};
   uint32_t stack[gpu::kBvhMaxDepth];
   float stack_t[gpu::kBvhMaxDepth];
   uint32_t sp = 0;
-  uint32_t idx = 0;
-  float t_idx = bvh.nodes.empty() ? std::numeric_limits<float>::infinity() : intersect_box(bvh.nodes[0], o, inv_d, h.t);
+  uint32_t ref = ref_of(bvh.nodes[0]);
+  float t_ref = intersect_box(bvh.nodes[0], o, inv_d, h.t);
   for (;;) {
-    if (t_idx < h.t) {
-      const gpu::BvhNode& n = bvh.nodes[idx];
-      const uint32_t first = float_to_bits(n.lo.w), count = float_to_bits(n.hi.w);
+    if (t_ref < h.t) {
+      const uint32_t first = ref >> 4, count = ref & 15u;
       if (count > 0) {
         for (uint32_t k = first; k < first + count; ++k) {
           const SphereObject& s = spheres[bvh.order[k]];
@@ -239,28 +243,29 @@ CpuHit closest_sphere_bvh(const Bvh& bvh, const std::vector<SphereObject>& spher
           }
         }
       } else {
-        float ta = intersect_box(bvh.nodes[first], o, inv_d, h.t);
-        float tb = intersect_box(bvh.nodes[first + 1], o, inv_d, h.t);
-        uint32_t a = first, b = first + 1;
+        const gpu::BvhNode &na = bvh.nodes[first], &nb = bvh.nodes[first + 1];
+        float ta = intersect_box(na, o, inv_d, h.t);
+        float tb = intersect_box(nb, o, inv_d, h.t);
+        uint32_t a = ref_of(na), b = ref_of(nb);
         if (tb < ta) {
           std::swap(ta, tb);
           std::swap(a, b);
         }
-        if (ta != std::numeric_limits<float>::infinity()) {
-          if (tb != std::numeric_limits<float>::infinity()) {
+        if (ta != inf) {
+          if (tb != inf) {
             stack[sp] = b;
             stack_t[sp++] = tb;
           }
-          idx = a;
-          t_idx = ta;
+          ref = a;
+          t_ref = ta;
           continue;
         }
       }
     }
     if (sp == 0) break;
     --sp;
-    idx = stack[sp];
-    t_idx = stack_t[sp];
+    ref = stack[sp];
+    t_ref = stack_t[sp];
   }
   if (h.sphere < 0) h.t = 0;
   return h;
