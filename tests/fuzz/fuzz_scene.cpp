@@ -110,11 +110,31 @@ void run(const std::string& text) {
     check_bvh(bvh, s.spheres.size());
     const CameraBasis b = camera_basis(pose_from(s.camera), float(s.render.width) / float(s.render.height));
     const glm::vec3 dirs[] = {b.forward, {1, 0, 0}, {0, -1, 0}, {0, 0, 1}, glm::normalize(glm::vec3(-1, 1, -1))};
+    // Where single precision has room (no coordinate near its limits, no sphere
+    // too small to hit reliably), the tree finds what brute force finds.
+    bool moderate = std::fabs(b.origin.x) < 1e4f && std::fabs(b.origin.y) < 1e4f && std::fabs(b.origin.z) < 1e4f;
+    for (const auto& sp : s.spheres)
+      moderate &= std::fabs(sp.center.x) < 1e4f && std::fabs(sp.center.y) < 1e4f && std::fabs(sp.center.z) < 1e4f &&
+                  sp.radius > 1e-2f && sp.radius < 1e4f;
     for (const glm::vec3& d : dirs)
       for (float t_max : {1e30f, std::numeric_limits<float>::infinity()}) {
         const CpuHit hit = closest_sphere_bvh(bvh, s.spheres, b.origin, d, t_max);
         AG_FUZZ_CHECK(hit.sphere < int(s.spheres.size()));
         if (s.spheres.empty()) AG_FUZZ_CHECK(hit.sphere == -1);
+        if (moderate) {
+          const CpuHit brute = closest_sphere_brute(s.spheres, b.origin, d, t_max);
+          // The same sphere, or a tie; or brute force grazes a sphere the tree
+          // misses: a ray in the plane of a box face with a zero direction
+          // component gets 0 * inf = NaN in the slab test and misses the box
+          // (docs/reliability.md: a tangent hit, of measure zero).
+          bool grazing = false;
+          if (brute.sphere >= 0) {
+            const SphereObject& sp = s.spheres[size_t(brute.sphere)];
+            const glm::vec3 f = b.origin - sp.center;
+            grazing = std::fabs(glm::length(f - glm::dot(f, d) * d) - sp.radius) <= 1e-4f * sp.radius;
+          }
+          AG_FUZZ_CHECK(hit.sphere == brute.sphere || hit.t == brute.t || grazing);
+        }
       }
   }
 }
