@@ -56,9 +56,11 @@ uint bvh_ref(BvhNode n) { return (floatBitsToUint(n.lo.w) << 4u) | floatBitsToUi
 // The nearest sphere through the BVH (a large scene): children are tested
 // from their parent, the nearer visited next and the other pushed with its
 // entry distance, skipped when popped behind the nearest hit so far. One loop
-// that does one node a turn, its leaf's spheres unrolled: llvmpipe runs a loop
-// until its last lane is done, so nested loops (a leaf's spheres, the pops)
-// would keep every lane waiting for the slowest at each level. The same
+// whose turn does a leaf (its spheres unrolled), the pop after it and an
+// interior node: llvmpipe runs a loop until its last lane is done, and both
+// sides of a branch whenever its lanes disagree, so nested loops (a leaf's
+// spheres, the pops) would keep every lane waiting for the slowest at each
+// level, and a turn of either a leaf or a node would cost both. The same
 // closest hits as brute force on the CPU (engine/scene/bvh.cpp, tested) and on
 // the device (the two layouts give the same bytes, tested).
 void closest_sphere_bvh(vec3 o, vec3 d, inout float best_t, inout vec4 best_cr, inout uint best_material,
@@ -71,51 +73,52 @@ void closest_sphere_bvh(vec3 o, vec3 d, inout float best_t, inout vec4 best_cr, 
   uint ref = bvh_ref(root);
   float t_ref = intersect_box(root, o, inv_d, best_t);  // the entry distance of node ref
   while (true) {
-    if (t_ref < best_t) {
-      uint first = ref >> 4u, count = ref & 15u;
-      if (count > 0u) {
-        for (uint j = 0u; j < kBvhLeafSize; ++j) {
-          if (j < count) {
-            uint k = first + j;
-            vec4 cr = scene_spheres[k].center_radius;
-            float t = intersect_sphere(o, d, cr.xyz, cr.w, 0.0, best_t);
-            if (t < best_t) {
-              best_t = t;
-              best_cr = cr;
-              best_material = scene_spheres[k].material;
-              best_object = k + 1u;
-            }
+    uint first = ref >> 4u, count = ref & 15u;
+    if (count > 0u && t_ref < best_t) {
+      for (uint j = 0u; j < kBvhLeafSize; ++j) {
+        if (j < count) {
+          uint k = first + j;
+          vec4 cr = scene_spheres[k].center_radius;
+          float t = intersect_sphere(o, d, cr.xyz, cr.w, 0.0, best_t);
+          if (t < best_t) {
+            best_t = t;
+            best_cr = cr;
+            best_material = scene_spheres[k].material;
+            best_object = k + 1u;
           }
-        }
-      } else {
-        BvhNode na = bvh_nodes[first], nb = bvh_nodes[first + 1u];
-        float ta = intersect_box(na, o, inv_d, best_t);
-        float tb = intersect_box(nb, o, inv_d, best_t);
-        uint a = bvh_ref(na), b = bvh_ref(nb);
-        if (tb < ta) {
-          float tt = ta;
-          ta = tb;
-          tb = tt;
-          uint r = a;
-          a = b;
-          b = r;
-        }
-        if (ta != kInfinity) {
-          if (tb != kInfinity) {
-            stack[sp] = b;
-            stack_t[sp] = tb;
-            ++sp;
-          }
-          ref = a;
-          t_ref = ta;
-          continue;
         }
       }
+      t_ref = kInfinity;  // done
     }
-    if (sp == 0u) break;
-    --sp;
-    ref = stack[sp];
-    t_ref = stack_t[sp];
+    if (!(t_ref < best_t)) {
+      if (sp == 0u) break;
+      --sp;
+      ref = stack[sp];
+      t_ref = stack_t[sp];
+      first = ref >> 4u;
+      count = ref & 15u;
+    }
+    if (count == 0u && t_ref < best_t) {
+      BvhNode na = bvh_nodes[first], nb = bvh_nodes[first + 1u];
+      float ta = intersect_box(na, o, inv_d, best_t);
+      float tb = intersect_box(nb, o, inv_d, best_t);
+      uint a = bvh_ref(na), b = bvh_ref(nb);
+      if (tb < ta) {
+        float tt = ta;
+        ta = tb;
+        tb = tt;
+        uint r = a;
+        a = b;
+        b = r;
+      }
+      if (tb != kInfinity) {
+        stack[sp] = b;
+        stack_t[sp] = tb;
+        ++sp;
+      }
+      ref = a;
+      t_ref = ta;  // kInfinity when both miss: the next turn pops
+    }
   }
 }
 
@@ -129,33 +132,35 @@ bool sphere_blocks_bvh(vec3 o, vec3 d, float t_max) {
   uint ref = bvh_ref(root);
   bool visit = intersect_box(root, o, inv_d, t_max) != kInfinity;
   while (true) {
-    if (visit) {
-      uint first = ref >> 4u, count = ref & 15u;
-      if (count > 0u) {
-        for (uint j = 0u; j < kBvhLeafSize; ++j) {
-          if (j < count) {
-            vec4 cr = scene_spheres[first + j].center_radius;
-            if (intersect_sphere(o, d, cr.xyz, cr.w, 0.0, t_max) != kInfinity) return true;
-          }
-        }
-      } else {
-        BvhNode na = bvh_nodes[first], nb = bvh_nodes[first + 1u];
-        bool a = intersect_box(na, o, inv_d, t_max) != kInfinity;
-        bool b = intersect_box(nb, o, inv_d, t_max) != kInfinity;
-        if (a || b) {
-          if (a && b) {
-            stack[sp] = bvh_ref(nb);
-            ++sp;
-          }
-          ref = a ? bvh_ref(na) : bvh_ref(nb);
-          continue;
+    uint first = ref >> 4u, count = ref & 15u;
+    if (visit && count > 0u) {
+      for (uint j = 0u; j < kBvhLeafSize; ++j) {
+        if (j < count) {
+          vec4 cr = scene_spheres[first + j].center_radius;
+          if (intersect_sphere(o, d, cr.xyz, cr.w, 0.0, t_max) != kInfinity) return true;
         }
       }
+      visit = false;
     }
-    if (sp == 0u) break;
-    --sp;
-    ref = stack[sp];
-    visit = true;
+    if (!visit) {
+      if (sp == 0u) break;
+      --sp;
+      ref = stack[sp];
+      first = ref >> 4u;
+      count = ref & 15u;
+      visit = true;
+    }
+    if (count == 0u) {
+      BvhNode na = bvh_nodes[first], nb = bvh_nodes[first + 1u];
+      bool a = intersect_box(na, o, inv_d, t_max) != kInfinity;
+      bool b = intersect_box(nb, o, inv_d, t_max) != kInfinity;
+      if (a && b) {
+        stack[sp] = bvh_ref(nb);
+        ++sp;
+      }
+      ref = a ? bvh_ref(na) : bvh_ref(nb);
+      visit = a || b;
+    }
   }
   return false;
 }

@@ -214,11 +214,11 @@ CpuHit closest_sphere_brute(const std::vector<SphereObject>& spheres, glm::vec3 
 
 CpuHit closest_sphere_bvh(const Bvh& bvh, const std::vector<SphereObject>& spheres, glm::vec3 o, glm::vec3 d,
                           float t_max) {
-  // trace.glsl's traversal, step for step: one node a turn, carried as its
-  // first child or sphere and its count (bvh_ref: first << 4 | count, never
-  // read again), its children tested from it, the nearer visited next and the
-  // other pushed with its entry distance, skipped when popped behind the
-  // closest hit.
+  // trace.glsl's traversal, step for step: a node carried as its first child
+  // or sphere and its count (bvh_ref: first << 4 | count, never read again);
+  // a turn does a leaf, the pop after it and an interior node, whose children
+  // are tested from it, the nearer visited next and the other pushed with its
+  // entry distance, skipped when popped behind the closest hit.
   CpuHit h;
   h.t = t_max;
   const glm::vec3 inv_d = 1.0f / d;
@@ -231,41 +231,42 @@ CpuHit closest_sphere_bvh(const Bvh& bvh, const std::vector<SphereObject>& spher
   uint32_t ref = ref_of(bvh.nodes[0]);
   float t_ref = intersect_box(bvh.nodes[0], o, inv_d, h.t);
   for (;;) {
-    if (t_ref < h.t) {
-      const uint32_t first = ref >> 4, count = ref & 15u;
-      if (count > 0) {
-        for (uint32_t k = first; k < first + count; ++k) {
-          const SphereObject& s = spheres[bvh.order[k]];
-          float t = intersect_sphere(o, d, s.center, s.radius, 0.0f, h.t);
-          if (t < h.t) {
-            h.t = t;
-            h.sphere = int(bvh.order[k]);
-          }
-        }
-      } else {
-        const gpu::BvhNode &na = bvh.nodes[first], &nb = bvh.nodes[first + 1];
-        float ta = intersect_box(na, o, inv_d, h.t);
-        float tb = intersect_box(nb, o, inv_d, h.t);
-        uint32_t a = ref_of(na), b = ref_of(nb);
-        if (tb < ta) {
-          std::swap(ta, tb);
-          std::swap(a, b);
-        }
-        if (ta != inf) {
-          if (tb != inf) {
-            stack[sp] = b;
-            stack_t[sp++] = tb;
-          }
-          ref = a;
-          t_ref = ta;
-          continue;
+    uint32_t first = ref >> 4, count = ref & 15u;
+    if (count > 0 && t_ref < h.t) {  // a leaf
+      for (uint32_t k = first; k < first + count; ++k) {
+        const SphereObject& s = spheres[bvh.order[k]];
+        float t = intersect_sphere(o, d, s.center, s.radius, 0.0f, h.t);
+        if (t < h.t) {
+          h.t = t;
+          h.sphere = int(bvh.order[k]);
         }
       }
+      t_ref = inf;
     }
-    if (sp == 0) break;
-    --sp;
-    ref = stack[sp];
-    t_ref = stack_t[sp];
+    if (!(t_ref < h.t)) {  // done or culled: the next from the stack, in the same turn
+      if (sp == 0) break;
+      --sp;
+      ref = stack[sp];
+      t_ref = stack_t[sp];
+      first = ref >> 4;
+      count = ref & 15u;
+    }
+    if (count == 0 && t_ref < h.t) {  // an interior node
+      const gpu::BvhNode &na = bvh.nodes[first], &nb = bvh.nodes[first + 1];
+      float ta = intersect_box(na, o, inv_d, h.t);
+      float tb = intersect_box(nb, o, inv_d, h.t);
+      uint32_t a = ref_of(na), b = ref_of(nb);
+      if (tb < ta) {
+        std::swap(ta, tb);
+        std::swap(a, b);
+      }
+      if (tb != inf) {
+        stack[sp] = b;
+        stack_t[sp++] = tb;
+      }
+      ref = a;
+      t_ref = ta;  // inf when both miss: the next turn pops
+    }
   }
   if (h.sphere < 0) h.t = 0;
   return h;
