@@ -97,7 +97,7 @@ TEST(CameraPath, CutsAreLargeJumps) {
   EXPECT_TRUE(is_camera_cut(a, c, 0.5f));
 }
 
-// Found by fuzzing (tests/fuzz, docs/reliability.md "Fuzzing"): an amount that
+// Found by the flags fuzz target (docs/reliability.md, "Fuzzing"): an amount that
 // is finite as a double but not as a float moved the camera by inf, and frame 0
 // by 0 * inf = NaN.
 TEST(CameraPath, AmountsPastFloatAreInputErrors) {
@@ -134,8 +134,9 @@ TEST(CameraPath, FileTextParsesInMemory) {
   EXPECT_TRUE(r.has_seed);
 }
 
-// Found by review while fuzzing: settings.alpha as deep nested arrays overflowed
-// the stack (dump() recurses once per level); it is a string or a number.
+// Caught by the camera-path fuzz target under ASan, on an input longer than its
+// runs make: settings.alpha as deep nested arrays overflowed the stack (dump()
+// recurses once per level); it is a string or a number.
 TEST(CameraPath, AlphaIsAStringOrANumber) {
   const int depth = 100000;
   expect_file_error(path_file(R"({"alpha": )" + std::string(depth, '[') + std::string(depth, ']') + "}", kPose),
@@ -144,14 +145,14 @@ TEST(CameraPath, AlphaIsAStringOrANumber) {
   expect_file_error(path_file(R"({"alpha": true})", kPose), {"settings.alpha"});
 }
 
-// Found by review while fuzzing: 2^32 + 1 read as an int is 1.
+// Found by review while writing the fuzz targets: 2^32 + 1 read as an int is 1.
 TEST(CameraPath, VersionIsExactlyOne) {
   expect_file_error(path_file("", kPose, "4294967297"), {"p.json: version"});
   expect_file_error(path_file("", kPose, "18446744073709551617"), {"p.json: version"});
 }
 
-// Found by fuzzing: a pose whose lengths overflow a float gave a NaN or zero
-// camera basis.
+// Caught by the camera-path fuzz target's checks: a pose whose lengths overflow
+// a float gave a NaN or zero camera basis.
 TEST(CameraPath, PoseLengthsPastSinglePrecisionAreRefused) {
   expect_file_error(path_file("", R"({"position": [3e38, 0, 0], "look_at": [-3e38, 0, 0], "up": [0, 1, 0], "vfov": 40})"),
                     {"frames[0].look_at", "single precision"});

@@ -595,7 +595,7 @@ TEST_F(Cli, PartialFootprintKeptOnlyWhenItsColourAgrees) {
   EXPECT_EQ(kept_rejected["1e30"].first, kept_rejected["1"].second) << "the same partial footprints, all kept";
 }
 
-// Found by fuzzing (tests/fuzz, docs/reliability.md "Fuzzing"): with no sphere
+// Found by the scene fuzz target (docs/reliability.md, "Fuzzing"): with no sphere
 // and --scene-layout bvh, the shader's BVH traversal never ended (the root, an
 // empty leaf, read as an interior node whose first child is itself). The image
 // is the block layout's; the timeout turns a regression into a failure, not a hang.
@@ -613,7 +613,7 @@ TEST_F(Cli, NoSphereSceneRendersUnderTheBvhLayout) {
   EXPECT_EQ(slurp(path("bvh.png")), slurp(path("block.png")));
 }
 
-// Found by fuzzing: an alpha that rounds to 0 as a float (1e-50) was taken as
+// Found by the flags fuzz target: an alpha that rounds to 0 as a float (1e-50) was taken as
 // auto; and a file's settings.alpha with a NUL was read up to it.
 TEST_F(Cli, AlphaThatIsNotANumberInRangeIsBadInput) {
   std::string scene = write("scene.json", kScene);

@@ -179,9 +179,9 @@ TEST(SceneLoader, TooManyLightsOrPlanes) {
   expect_error(replaced(R"("objects": [)", "\"objects\": [" + planes), {"objects", "at most 16 planes"});
 }
 
-// Found by fuzzing (tests/fuzz, docs/reliability.md "Fuzzing"): lengths whose
-// squares overflow a float gave the renderer a NaN camera basis, or a zero
-// plane normal, from a scene the loader had accepted.
+// Caught by the scene fuzz target's checks (docs/reliability.md, "Fuzzing"):
+// lengths whose squares overflow a float gave the renderer a NaN camera basis,
+// or a zero plane normal, from a scene the loader had accepted.
 TEST(SceneLoader, LengthsPastSinglePrecisionAreRefused) {
   expect_error(replaced(R"("position": [0, 1, 4], "look_at": [0, 0.5, 0])", R"("position": [3e38, 0, 0], "look_at": [-3e38, 0, 0])"),
                {"camera.look_at", "single precision"});
@@ -195,9 +195,10 @@ TEST(SceneLoader, LengthsPastSinglePrecisionAreRefused) {
   EXPECT_FLOAT_EQ(big.planes[0].normal.y, 1.0f);
 }
 
-// Found by fuzzing: a scene with no sphere under --scene-layout bvh had a BVH
-// whose root (count 0) read as an interior node with children 0 and 1: past the
-// end of the node array, and on the device a traversal that never ended.
+// Found by the scene fuzz target's tree check: a scene with no sphere under
+// --scene-layout bvh had a BVH whose root (count 0) read as an interior node
+// with children 0 and 1: past the end of the node array, and on the device a
+// traversal that never ended.
 TEST(SceneLoader, NoSphereBvhIsARootNoRayEnters) {
   Scene s = parse_scene(R"({"camera": {"position": [0, 1, 4], "look_at": [0, 0.5, 0], "vfov": 40},
     "materials": {"g": {"diffuse": {"albedo": [0.5, 0.5, 0.5]}}},
@@ -214,9 +215,10 @@ TEST(SceneLoader, NoSphereBvhIsARootNoRayEnters) {
       EXPECT_EQ(closest_sphere_bvh(bvh, s.spheres, s.camera.position, d, t_max).sphere, -1);
 }
 
-// Found by fuzzing: centres at +-3e38 made the centroid extent overflow, and the
-// SAH bin of a centroid (0 * inf = NaN) an undefined cast to int that indexed
-// far outside the bins. The tree is still built, and finds what brute force does.
+// Caught by the scene fuzz target under UBSan: centres at +-3e38 made the
+// centroid extent overflow, and the SAH bin of a centroid (0 * inf = NaN) an
+// undefined cast to int that indexed far outside the bins. The tree is still
+// built, and finds what brute force does.
 TEST(SceneLoader, BvhOfCentresAtTheEdgeOfFloat) {
   std::string objects;
   for (int i = 0; i < 20; ++i) {
