@@ -169,7 +169,8 @@ int run_render(RenderCommand& c) {
   vk::Context ctx(c.flags.device.options());
   Renderer renderer(ctx, job.scene, job.settings);
   Progress progress(last - begin + 1);
-  std::vector<FrameStats> all;
+  std::vector<FrameStats> all;  // every frame's stats, only where they are reported: a long sequence keeps none
+  const bool keep = c.stats || !c.frame_log.empty();
   uint32_t done = 0;
   bool stopped = false;
   // Frames before `start` only rebuild the history (the pre-roll, --resume): not written.
@@ -183,8 +184,6 @@ int run_render(RenderCommand& c) {
       renderer.finish();
       write_outputs(c.outputs, f, renderer.read_back(), c.layers);
     }
-    // Every frame's stats only where they are reported: a long sequence keeps none.
-    const bool keep = c.stats || !c.frame_log.empty();
     for (const auto& st : renderer.take_finished())
       if (keep) all.push_back(st);
     ++done;
@@ -193,7 +192,7 @@ int run_render(RenderCommand& c) {
   }
   renderer.finish();
   for (const auto& st : renderer.take_finished())
-    if (c.stats || !c.frame_log.empty()) all.push_back(st);
+    if (keep) all.push_back(st);
   progress.finish(done);
   if (c.stats) print_stats(ctx, job, renderer.scene_buffers(), all);
   if (!c.frame_log.empty()) write_frame_log(c.frame_log, ctx, job, all);

@@ -102,7 +102,7 @@ for t in "${targets[@]}"; do
     while IFS= read -r a; do
       echo "fuzz.sh: failing input: $a (replay: $bin $a)" >&2
       found=1
-    done < <(find "$artifacts" -type f -newer "$stamp" ! -name 'slow-unit-*' | sort)
+    done < <(find "$artifacts" -type f -newer "$stamp" | sort)
     ((found)) || echo "fuzz.sh: no input was written to $artifacts (see $log)" >&2
   fi
 done

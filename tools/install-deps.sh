@@ -132,7 +132,10 @@ if ((need_mesa)); then
   fi
 fi
 
-# The report's Python packages (tools/report.py), from PyPI.
+# The report's Python packages (tools/report.py), from PyPI. Debian 12 marks its own
+# Python as externally managed (PEP 668): pip refuses to install into it without
+# PIP_BREAK_SYSTEM_PACKAGES, which other Pythons ignore.
+export PIP_BREAK_SYSTEM_PACKAGES=1
 python3 -m pip install --quiet --disable-pip-version-check -r "$(dirname "$0")/requirements.txt"
 if ((peer)); then
   python3 -m pip install --quiet --disable-pip-version-check -r "$(dirname "$0")/requirements-peer.txt"

@@ -15,10 +15,11 @@ import subprocess
 import sys
 import tempfile
 
-import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "farm"))
 import report  # noqa: E402
+import seams  # noqa: E402  (the farm test's metrics)
 
 
 def main():
@@ -34,9 +35,10 @@ def main():
     a = ap.parse_args()
     work = tempfile.mkdtemp(prefix="afterglow-preroll-")
     common = [a.bin, "render", a.scene, "--size", a.size, "--frames", str(a.frames), "--camera-path", a.camera_path,
-              "--accumulate", "reproject", "--alpha", a.alpha, "--spp", "1"]
+              "--alpha", a.alpha, "--spp", "1"]
     subprocess.run(common + ["--out", os.path.join(work, "full_%04d.exr")], check=True, stderr=subprocess.DEVNULL)
     first, last = map(int, a.range.split(":"))
+    full = seams.read_frames(os.path.join(work, "full_%04d.exr"), a.frames)  # read once, for every pre-roll
     print("%s, %s, %d frames, %s, alpha %s, chunk %s; relative RMSE against the unbroken run\n" % (
         os.path.basename(a.scene), a.size, a.frames, a.camera_path, a.alpha, a.range))
     print("| pre-roll | first frame | worst frame of the chunk |")
@@ -45,11 +47,7 @@ def main():
         out = os.path.join(work, "p%s_%%04d.exr" % n)
         subprocess.run(common + ["--frame-range", a.range, "--preroll", n, "--out", out], check=True,
                        stderr=subprocess.DEVNULL)
-        errs = []
-        for f in range(first, last + 1):
-            x = report.read_exr(out % f)[0]
-            y = report.read_exr(os.path.join(work, "full_%04d.exr" % f))[0]
-            errs.append(float(np.sqrt(((x - y) ** 2).mean() / max((y * y).mean(), 1e-30))))
+        errs = [seams.rel_rmse(report.read_exr(out % f)[0], full[f]) for f in range(first, last + 1)]
         print("| %s | %.4f | %.4f |" % (n, errs[0], max(errs)), flush=True)
 
 

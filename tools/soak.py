@@ -33,7 +33,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import report  # noqa: E402  (OpenEXR is imported there)
 
-SCENE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scenes", "paper.json")
+SCENE = os.path.join(report.ROOT, "scenes", "paper.json")
 
 
 def rss_kib(pid):
@@ -130,7 +130,7 @@ def verdict(kind, samples, nonfinite, max_growth, frames, seconds):
 def soak_render(a, work):
     frames = a.frames
     # Frame 20's dump warms the read-back path up before the baseline at 100.
-    listed = [20] + list(range(100, frames, 100)) + [frames - 1]
+    listed = sorted({20, frames - 1, *range(100, frames, 100)})
     folder = os.path.join(work, "dump")
     cmd = [a.afterglow, "dump", a.scene, "--size", a.size, "--frames", ",".join(map(str, listed)),
            "--camera-path", "orbit:0.5", "--accumulate", "reproject", "--debug-inject-nonfinite",
@@ -162,9 +162,8 @@ def soak_view(a, work):
         big = (f // 100) % 2 == 0
         lines.append(f"{f} resize {w + 32 if big else w} {h + 18 if big else h}")
     # Frame 20's dump warms the dump path up before the baseline at 100.
-    for f in [20] + list(range(100, frames, 100)):
+    for f in sorted({20, frames - 1, *range(100, frames, 100)}):
         lines.append(f"{f} key F9")
-    lines.append(f"{frames - 1} key F9")
     lines.append(f"{frames} quit")
     script = os.path.join(work, "script.txt")
     with open(script, "w") as s:

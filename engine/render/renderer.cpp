@@ -214,11 +214,17 @@ void Renderer::create_size_dependent() {
   vk::check_memory(ctx_, need,
                    "--size " + std::to_string(w) + "x" + std::to_string(h) + " (accumulate " +
                        (!acc ? "none" : settings_.accumulate == gpu::kAccumReproject ? "reproject" : "plain") + ")");
-  for (const auto& p : images)
+  // Listed as they are made: the layout change below and destroy_size_dependent
+  // walk these lists, so a resource is named in one place.
+  for (const auto& p : images) {
+    sized_images_.push_back(p.image);
     *p.image = vk::create_storage_image(ctx_, p.full ? w : 1, p.full ? h : 1, p.format, p.name);
-  for (const auto& b : buffers)
+  }
+  for (const auto& b : buffers) {
+    sized_buffers_.push_back(b.buffer);
     *b.buffer = b.host ? vk::create_host_buffer(ctx_, b.size, b.usage, b.name)
                        : vk::create_device_buffer(ctx_, b.size, b.usage, b.name);
+  }
 
   std::vector<VkBuffer> uniform_buffers;
   for (auto& slot : slots_) uniform_buffers.push_back(slot.uniforms.buffer);
@@ -243,13 +249,9 @@ void Renderer::create_size_dependent() {
   begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
   VK_CHECK(vkBeginCommandBuffer(cmd, &begin));
   std::vector<vk::ImageBarrier> init;
-  for (const vk::Image* img : {&target_, &chain_, &history_.colour[0], &history_.colour[1],
-                               &history_.count[0], &history_.count[1], &history_.chain[0], &history_.chain[1],
-                               &history_.fast[0], &history_.fast[1], &mask_,
-                               &debug_colour_, &debug_distance_, &debug_position_, &ldr_})
-    if (img->image)
-      init.push_back({img->image, VK_PIPELINE_STAGE_2_NONE, VK_ACCESS_2_NONE, kCompute, kRead | kWrite,
-                      VK_IMAGE_LAYOUT_UNDEFINED, kGeneral});
+  for (const vk::Image* img : sized_images_)
+    init.push_back({img->image, VK_PIPELINE_STAGE_2_NONE, VK_ACCESS_2_NONE, kCompute, kRead | kWrite,
+                    VK_IMAGE_LAYOUT_UNDEFINED, kGeneral});
   vk::image_barriers(ctx_, cmd, init.data(), uint32_t(init.size()));
   VK_CHECK(vkEndCommandBuffer(cmd));
   VkSubmitInfo submit{VK_STRUCTURE_TYPE_SUBMIT_INFO};
@@ -266,14 +268,11 @@ void Renderer::destroy_size_dependent() {
   destroy(ctx_, tonemap_);
   destroy(ctx_, accumulate_);
   destroy(ctx_, raytrace_);
-  for (vk::Buffer* b : {&extra_list_, &raw_, &readback_raw_, &readback_colour_, &readback_ldr_, &readback_mask_, &readback_count_,
-                        &readback_debug_colour_, &readback_debug_distance_, &readback_debug_position_})
-    vk::destroy(ctx_, *b);
-  for (vk::Image* img : {&ldr_, &debug_position_, &debug_distance_, &debug_colour_, &mask_, &history_.fast[1],
-                         &history_.fast[0], &history_.chain[1],
-                         &history_.chain[0], &history_.count[1], &history_.count[0], &history_.colour[1],
-                         &history_.colour[0], &chain_, &target_})
-    vk::destroy(ctx_, *img);
+  // In reverse order of creation.
+  for (auto b = sized_buffers_.rbegin(); b != sized_buffers_.rend(); ++b) vk::destroy(ctx_, **b);
+  for (auto img = sized_images_.rbegin(); img != sized_images_.rend(); ++img) vk::destroy(ctx_, **img);
+  sized_buffers_.clear();
+  sized_images_.clear();
   if (descriptor_pool_) vkResetDescriptorPool(ctx_.device, descriptor_pool_, 0);
 }
 

@@ -156,6 +156,9 @@ class Renderer {
   std::optional<CameraPose> previous_pose_;
   std::optional<uint32_t> previous_frame_;
 
+  // The size-dependent images and buffers below, in the order they were made.
+  std::vector<vk::Image*> sized_images_;
+  std::vector<vk::Buffer*> sized_buffers_;
   vk::Buffer extra_list_;  // shared.h ExtraListHeader and its entries (a stand-in without extra samples)
   vk::Buffer raw_;      // raytrace output, vec4 a pixel: rgb colour, a first-hit distance (shared.h kRtBindingColour)
   HistoryImages history_;

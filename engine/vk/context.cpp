@@ -200,7 +200,7 @@ VKAPI_ATTR VkBool32 VKAPI_CALL Context::on_message(VkDebugUtilsMessageSeverityFl
 
 Context::Context(const ContextOptions& options) {
   validation = options.validation;
-  for (int k = 0; k < 3; ++k) fail_at_[k] = options.fail_at[k];
+  for (int k = 0; k < kFaultKinds; ++k) fail_at_[k] = options.fail_at[k];
   VkDebugUtilsMessengerCreateInfoEXT messenger{VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
   messenger.messageSeverity =
       VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT | VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;

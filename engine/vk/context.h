@@ -14,6 +14,12 @@
 
 namespace ag::vk {
 
+// The calls a fault can be injected into: device-local and host-visible memory
+// allocations (VK_ERROR_OUT_OF_DEVICE_MEMORY, VK_ERROR_OUT_OF_HOST_MEMORY) and a
+// frame's queue submit (VK_ERROR_DEVICE_LOST).
+enum class Fault { kDeviceAlloc = 0, kHostAlloc = 1, kSubmit = 2 };
+constexpr int kFaultKinds = 3;
+
 struct ContextOptions {
   std::string device;       // "" = automatic; else an index or a substring of the device name
   bool validation = false;  // VK_LAYER_KHRONOS_validation with synchronization validation
@@ -26,13 +32,8 @@ struct ContextOptions {
   std::string cache_dir;
   // Debug (--debug-fail): the n-th (1-based; 0 never) call of a kind fails as
   // if memory ran out or the device was lost, to test those paths.
-  uint32_t fail_at[3] = {0, 0, 0};  // indexed by Fault
+  uint32_t fail_at[kFaultKinds] = {};  // indexed by Fault
 };
-
-// The calls a fault can be injected into: device-local and host-visible memory
-// allocations (VK_ERROR_OUT_OF_DEVICE_MEMORY, VK_ERROR_OUT_OF_HOST_MEMORY) and a
-// frame's queue submit (VK_ERROR_DEVICE_LOST).
-enum class Fault { kDeviceAlloc = 0, kHostAlloc = 1, kSubmit = 2 };
 
 struct DeviceInfo {
   uint32_t index = 0;
@@ -99,8 +100,8 @@ class Context {
                                                    void* user);
   VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
   std::atomic<uint32_t> messages_{0};
-  uint32_t fail_at_[3] = {0, 0, 0};
-  mutable uint32_t calls_[3] = {0, 0, 0};
+  uint32_t fail_at_[kFaultKinds] = {};
+  mutable uint32_t calls_[kFaultKinds] = {};
 };
 
 }  // namespace ag::vk

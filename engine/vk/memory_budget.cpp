@@ -8,18 +8,10 @@
 
 #include "util/error.h"
 #include "vk/context.h"
+#include "vk/resources.h"
 
 namespace ag::vk {
 namespace {
-
-std::string gib(uint64_t bytes) {
-  char buf[32];
-  if (bytes >= (1ull << 30))
-    std::snprintf(buf, sizeof buf, "%.2f GiB", double(bytes) / double(1ull << 30));
-  else
-    std::snprintf(buf, sizeof buf, "%.0f MiB", double(bytes) / double(1ull << 20));
-  return buf;
-}
 
 // "Key:   123 kB" lines of /proc/meminfo or /proc/self/status, in bytes (0 when absent).
 uint64_t proc_field(const char* file, const std::string& key) {
@@ -67,14 +59,14 @@ void check_memory(const Context& ctx, const MemoryNeed& need, const std::string&
     const VkDeviceSize n = per_heap[h];
     if (n == 0) continue;
     if (n > mem.memoryHeaps[h].size)
-      throw InputError(what + ": the images and buffers need " + gib(n) + " of memory heap " + std::to_string(h) +
-                       ", which has " + gib(mem.memoryHeaps[h].size) + " on " + ctx.properties.deviceName);
+      throw InputError(what + ": the images and buffers need " + byte_size(n) + " of memory heap " + std::to_string(h) +
+                       ", which has " + byte_size(mem.memoryHeaps[h].size) + " on " + ctx.properties.deviceName);
     if (ctx.memory_budget && budget.heapBudget[h] > 0) {
       const VkDeviceSize used = budget.heapUsage[h], cap = budget.heapBudget[h];
       const VkDeviceSize left = cap > used ? cap - used : 0;
       if (n > left)
-        throw TransientError(what + ": the images and buffers need " + gib(n) + " of memory heap " +
-                             std::to_string(h) + ", and its budget leaves " + gib(left) + " free now");
+        throw TransientError(what + ": the images and buffers need " + byte_size(n) + " of memory heap " +
+                             std::to_string(h) + ", and its budget leaves " + byte_size(left) + " free now");
     }
   }
 
@@ -87,16 +79,16 @@ void check_memory(const Context& ctx, const MemoryNeed& need, const std::string&
     const uint64_t left = hm.address_space_limit > hm.address_space_used
                               ? hm.address_space_limit - hm.address_space_used : 0;
     if (host > left)
-      throw InputError(what + ": needs " + gib(host) + " more of this process's address space (" +
-                       (cpu ? "the device's memory is host memory, " : "") + gib(kHostHeadroom) +
-                       " of it headroom), but its limit (ulimit -v) of " + gib(hm.address_space_limit) +
-                       " leaves " + gib(left));
+      throw InputError(what + ": needs " + byte_size(host) + " more of this process's address space (" +
+                       (cpu ? "the device's memory is host memory, " : "") + byte_size(kHostHeadroom) +
+                       " of it headroom), but its limit (ulimit -v) of " + byte_size(hm.address_space_limit) +
+                       " leaves " + byte_size(left));
   }
   if (hm.total > 0 && host > hm.total)
-    throw InputError(what + ": needs " + gib(host) + " of host memory, more than this machine has (" +
-                     gib(hm.total) + " with swap)");
+    throw InputError(what + ": needs " + byte_size(host) + " of host memory, more than this machine has (" +
+                     byte_size(hm.total) + " with swap)");
   if (hm.available > 0 && host > hm.available)
-    throw TransientError(what + ": needs " + gib(host) + " of host memory, and " + gib(hm.available) +
+    throw TransientError(what + ": needs " + byte_size(host) + " of host memory, and " + byte_size(hm.available) +
                          " is available now");
 }
 

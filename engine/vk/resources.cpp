@@ -8,15 +8,6 @@
 namespace ag::vk {
 namespace {
 
-std::string mib(VkDeviceSize bytes) {
-  char buf[32];
-  if (bytes < (1u << 20))
-    std::snprintf(buf, sizeof buf, "%.1f KiB", double(bytes) / 1024.0);
-  else
-    std::snprintf(buf, sizeof buf, "%.1f MiB", double(bytes) / double(1u << 20));
-  return buf;
-}
-
 const char* format_name(VkFormat f) {
   switch (f) {
     case VK_FORMAT_R32G32B32A32_SFLOAT: return "rgba32f";
@@ -55,7 +46,7 @@ Buffer create_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags u
   VkMemoryRequirements req;
   vkGetBufferMemoryRequirements(ctx.device, b.buffer, &req);
   try {
-    b.memory = allocate(ctx, req, props, what + " (" + mib(size) + ")");
+    b.memory = allocate(ctx, req, props, what + " (" + byte_size(size) + ")");
   } catch (...) {
     vkDestroyBuffer(ctx.device, b.buffer, nullptr);
     throw;
@@ -85,11 +76,18 @@ void destroy(const Context& ctx, Buffer& b) {
 }
 
 uint32_t format_bytes(VkFormat f) {
-  switch (f) {
-    case VK_FORMAT_R32G32B32A32_SFLOAT: return 16;
-    case VK_FORMAT_R8G8B8A8_UNORM: return 4;
-    default: return 4;  // r32f, r32ui
-  }
+  return f == VK_FORMAT_R32G32B32A32_SFLOAT ? 16 : 4;  // else r32f, r32ui, rgba8
+}
+
+std::string byte_size(uint64_t bytes) {
+  char buf[32];
+  if (bytes < (1u << 20))
+    std::snprintf(buf, sizeof buf, "%.1f KiB", double(bytes) / 1024.0);
+  else if (bytes < (1ull << 30))
+    std::snprintf(buf, sizeof buf, "%.1f MiB", double(bytes) / double(1u << 20));
+  else
+    std::snprintf(buf, sizeof buf, "%.2f GiB", double(bytes) / double(1ull << 30));
+  return buf;
 }
 
 Image create_storage_image(const Context& ctx, uint32_t width, uint32_t height, VkFormat format,
@@ -115,7 +113,7 @@ Image create_storage_image(const Context& ctx, uint32_t width, uint32_t height, 
   try {
     img.memory = allocate(ctx, req, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT,
                           what + " (" + std::to_string(width) + "x" + std::to_string(height) + " " +
-                              format_name(format) + ", " + mib(req.size) + ")");
+                              format_name(format) + ", " + byte_size(req.size) + ")");
   } catch (...) {
     vkDestroyImage(ctx.device, img.image, nullptr);
     throw;

@@ -43,6 +43,8 @@ Image create_storage_image(const Context& ctx, uint32_t width, uint32_t height, 
                            const std::string& what = "an image");
 // Bytes a pixel of the formats the engine uses (for the memory check and messages).
 uint32_t format_bytes(VkFormat format);
+// A size for messages: "36.0 KiB", "14.1 MiB", "3.50 GiB".
+std::string byte_size(uint64_t bytes);
 void destroy(const Context& ctx, Image& img);
 
 }  // namespace ag::vk

@@ -34,8 +34,11 @@ def check(cond, what):
     return cond
 
 
+PATTERN = "f_%04d.exr"  # the sequences' --out names (run_farm_test.sh)
+
+
 def frame(d, f):
-    return os.path.join(d, "f_%04d.exr" % f)
+    return os.path.join(d, PATTERN % f)
 
 
 def same_bytes(d1, d2, frames):
@@ -48,6 +51,8 @@ def check_manifest(path):
     try:
         import yaml
     except ImportError:
+        # CI requires the farm test (AFTERGLOW_TEST_REQUIRE_FARM=1): there a missing PyYAML is a failure.
+        check(os.environ.get("AFTERGLOW_TEST_REQUIRE_FARM") != "1", "manifest: PyYAML is not installed")
         print("manifest: PyYAML is not installed, its check is left out")
         return
     job = yaml.safe_load(open(path))
@@ -69,7 +74,7 @@ def check_manifest(path):
     env = {e["name"]: e.get("value") for e in c.get("env", [])}
     for v in ("AFTERGLOW_BIN", "FARM_SCENE", "FARM_OUT", "FARM_FRAMES", "FARM_CHUNK", "LP_NUM_THREADS"):
         check(v in env, "manifest: sets %s" % v)
-    if check("FARM_FRAMES" in env and "FARM_CHUNK" in env, "manifest: frames and chunk"):
+    if "FARM_FRAMES" in env and "FARM_CHUNK" in env:
         n = -(-int(env["FARM_FRAMES"]) // int(env["FARM_CHUNK"]))
         check(spec["completions"] == n, "manifest: completions %s = ceil(frames / chunk) = %d" % (spec["completions"], n))
     check(env.get("LP_NUM_THREADS") == str(c["resources"]["limits"]["cpu"]),
@@ -103,8 +108,8 @@ def main():
     first0, last0 = bounds[0]
     diff = same_bytes(a.b, a.single_b, range(first0, last0 + 1))
     check(not diff, "B: chunk 0's frames %s differ from the unbroken run's bytes" % diff)
-    ref = seams.read_frames(os.path.join(a.single_b, "f_%04d.exr"), a.frames)
-    b_chunks, b_seams = seams.figures(seams.read_frames(os.path.join(a.b, "f_%04d.exr"), a.frames), ref, a.chunk)
+    ref = seams.read_frames(os.path.join(a.single_b, PATTERN), a.frames)
+    b_chunks, b_seams = seams.figures(seams.read_frames(os.path.join(a.b, PATTERN), a.frames), ref, a.chunk)
     seams.print_figures("B, alpha 0.25, default pre-roll (17)", b_chunks, b_seams)
     for k, c in enumerate(b_chunks):
         check(c["rel_rmse"] <= REL_RMSE_BOUND, "B: chunk %d's rel RMSE %.4g over the bound %g" % (
@@ -127,7 +132,7 @@ def main():
             a.k_chunk, "yes" if not diff else "no"))
 
     # C: without pre-roll the bound is broken at every chunk after the first, and every seam is seen.
-    c_chunks, c_seams = seams.figures(seams.read_frames(os.path.join(a.c, "f_%04d.exr"), a.frames), ref, a.chunk)
+    c_chunks, c_seams = seams.figures(seams.read_frames(os.path.join(a.c, PATTERN), a.frames), ref, a.chunk)
     seams.print_figures("C, alpha 0.25, pre-roll 0", c_chunks, c_seams)
     for k, c in enumerate(c_chunks[1:], 1):
         check(c["rel_rmse"] > REL_RMSE_BOUND and c["max_rel"] > MAX_REL_BOUND,

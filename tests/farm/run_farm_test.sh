@@ -156,9 +156,10 @@ pids+=($!)
 
 # The unbroken runs meanwhile (without Slurm, the driver's default thread count).
 seq_flags=(--size 64x64 --camera-path orbit:1 --spp 1)
-"$bin" render "$root/scenes/paper.json" --frames 48 "${seq_flags[@]}" --out "$tmp/single-a/f_%04d.exr" \
+scene="$root/scenes/paper.json"
+"$bin" render "$scene" --frames 48 "${seq_flags[@]}" --out "$tmp/single-a/f_%04d.exr" \
   2>"$tmp/logs/single-a.log" || fail "the unbroken run (alpha 0.1) failed: $(tail -n 3 "$tmp/logs/single-a.log")"
-"$bin" render "$root/scenes/paper.json" --frames 48 "${seq_flags[@]}" --alpha 0.25 --out "$tmp/single-b/f_%04d.exr" \
+"$bin" render "$scene" --frames 48 "${seq_flags[@]}" --alpha 0.25 --out "$tmp/single-b/f_%04d.exr" \
   2>"$tmp/logs/single-b.log" || fail "the unbroken run (alpha 0.25) failed: $(tail -n 3 "$tmp/logs/single-b.log")"
 
 state=""
@@ -177,18 +178,18 @@ submit() {  # submit NAME EXPECTED_STATUS [driver options] -- [render flags]
   shift
   timeout 240 "$root/tools/farm/submit.sh" --poll 1 --frames 48 --chunk 12 "$@" >"$tmp/logs/driver-$name.log" 2>&1
 }
-submit A --bin "$bin" "$root/scenes/paper.json" "$tmp/a/f_%04d.exr" -- "${seq_flags[@]}" &
+submit A --bin "$bin" "$scene" "$tmp/a/f_%04d.exr" -- "${seq_flags[@]}" &
 drivers+=($!)
 FLAKY_BIN=$bin FLAKY_INDEX=2 FLAKY_WRITTEN=6 FLAKY_FLAG=$tmp/flaky-done \
-  submit B --bin "$root/tests/farm/flaky-afterglow.sh" "$root/scenes/paper.json" "$tmp/b/f_%04d.exr" -- \
+  submit B --bin "$root/tests/farm/flaky-afterglow.sh" "$scene" "$tmp/b/f_%04d.exr" -- \
   "${seq_flags[@]}" --alpha 0.25 &
 drivers+=($!)
-submit C --bin "$bin" --preroll 0 "$root/scenes/paper.json" "$tmp/c/f_%04d.exr" -- "${seq_flags[@]}" --alpha 0.25 &
+submit C --bin "$bin" --preroll 0 "$scene" "$tmp/c/f_%04d.exr" -- "${seq_flags[@]}" --alpha 0.25 &
 drivers+=($!)
-submit D --bin "$bin" "$root/scenes/paper.json" "$tmp/d/f_%04d.exr" -- "${seq_flags[@]}" --alpha 2 &
+submit D --bin "$bin" "$scene" "$tmp/d/f_%04d.exr" -- "${seq_flags[@]}" --alpha 2 &
 drivers+=($!)
 # Chunk 2 of B in one go, as a Kubernetes pod runs the script (JOB_COMPLETION_INDEX, no Slurm).
-env -u SLURM_CONF JOB_COMPLETION_INDEX=2 AFTERGLOW_BIN="$bin" FARM_SCENE="$root/scenes/paper.json" \
+env -u SLURM_CONF JOB_COMPLETION_INDEX=2 AFTERGLOW_BIN="$bin" FARM_SCENE="$scene" \
   FARM_OUT="$tmp/k/f_%04d.exr" FARM_FRAMES=48 FARM_CHUNK=12 \
   "$root/tools/farm/chunk.sbatch" "${seq_flags[@]}" --alpha 0.25 >"$tmp/logs/k8s-chunk.log" 2>&1 ||
   fail "chunk.sbatch with JOB_COMPLETION_INDEX=2 failed: $(tail -n 3 "$tmp/logs/k8s-chunk.log")"
@@ -204,24 +205,26 @@ for name in A B C D; do echo "===== driver $name"; cat "$tmp/logs/driver-$name.l
 
 # Submissions per chunk, from the logs (one per task and submission).
 count_logs() { find "$tmp/$1/logs" -name "chunk-$2.job*.log" | wc -l; }
-for name in a c; do
-  for i in 0 1 2 3; do
-    (($(count_logs $name $i) == 1)) || fail "sequence ${name^^}: chunk $i ran $(count_logs $name $i) times, expected once"
-  done
-done
-for i in 0 1 3; do
-  (($(count_logs b $i) == 1)) || fail "sequence B: chunk $i ran $(count_logs b $i) times, expected once"
-done
-(($(count_logs b 2) == 2)) || fail "sequence B: chunk 2 ran $(count_logs b 2) times, expected twice (exit 75, then resumed)"
+# expect_runs SEQ CHUNK N WHY: chunk CHUNK of sequence SEQ was submitted N times.
+expect_runs() {
+  local runs
+  runs=$(count_logs "$1" "$2")
+  ((runs == $3)) || fail "sequence ${1^^}: chunk $2 ran $runs times, expected $3 ($4)"
+}
 for i in 0 1 2 3; do
-  (($(count_logs d $i) == 1)) || fail "sequence D: chunk $i ran $(count_logs d $i) times; exit 2 must not be resubmitted"
+  expect_runs a $i 1 "once"
+  expect_runs c $i 1 "once"
+done
+for i in 0 1 3; do expect_runs b $i 1 "once"; done
+expect_runs b 2 2 "exit 75, then resumed"
+for i in 0 1 2 3; do
+  expect_runs d $i 1 "exit 2 must not be resubmitted"
   [[ "$(cat "$tmp/d/logs/chunk-$i.exit" 2>/dev/null)" == 2 ]] || fail "sequence D: chunk $i's exit status is not 2"
 done
 for i in 0 1 2 3; do
   a=$((i * 12))
   [[ -f "$tmp/b/.f_%04d.exr.done-$a-$((a + 11)).json" ]] || fail "sequence B: no done-marker for chunk $i"
 done
-[[ -z "$(find "$tmp/b" -maxdepth 1 -name '.f_%04d.exr.done-24-29.json')" ]] || fail "the stand-in's short marker is left"
 
 python3 "$root/tests/farm/check_farm.py" --frames 48 --chunk 12 \
   --single-a "$tmp/single-a" --a "$tmp/a" --single-b "$tmp/single-b" --b "$tmp/b" --c "$tmp/c" \

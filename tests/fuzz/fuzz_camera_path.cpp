@@ -12,12 +12,7 @@
 namespace ag {
 namespace {
 
-void check_basis(const CameraPose& p, float aspect) {
-  const CameraBasis b = camera_basis(p, aspect);
-  AG_FUZZ_CHECK(fuzz::unit(b.forward) && fuzz::unit(b.right) && fuzz::unit(b.up));
-  AG_FUZZ_CHECK(std::fabs(glm::dot(b.forward, b.right)) < 1e-3f && std::fabs(glm::dot(b.forward, b.up)) < 1e-3f);
-  AG_FUZZ_CHECK(std::isfinite(b.half_w) && std::isfinite(b.half_h) && b.half_h > 0.0f);
-}
+void check_pose(const CameraPose& p, float aspect) { fuzz::check_basis(camera_basis(p, aspect)); }
 
 void run(const std::string& text) {
   CameraPath path;
@@ -34,7 +29,7 @@ void run(const std::string& text) {
     const CameraPose p = path.pose(base, frame);
     AG_FUZZ_CHECK(fuzz::finite(p.position) && fuzz::finite(p.look_at) && fuzz::finite(p.up));
     AG_FUZZ_CHECK(p.vfov_deg > 0.0f && p.vfov_deg < 180.0f);
-    check_basis(p, aspect);
+    check_pose(p, aspect);
     (void)is_camera_cut(prev, p, 0.5f);
     prev = p;
   }

@@ -13,6 +13,7 @@
 
 #include <glm/glm.hpp>
 
+#include "camera/camera.h"
 #include "util/error.h"
 
 namespace ag::fuzz {
@@ -49,3 +50,14 @@ inline bool unit(glm::vec3 v) { return finite(v) && std::fabs(glm::length(v) - 1
   do {                                                               \
     if (!(cond)) ::ag::fuzz::fail(#cond, __FILE__, __LINE__);        \
   } while (0)
+
+namespace ag::fuzz {
+
+// A camera as the raytrace stage is given it: a finite, orthonormal basis.
+inline void check_basis(const CameraBasis& b) {
+  AG_FUZZ_CHECK(unit(b.forward) && unit(b.right) && unit(b.up));
+  AG_FUZZ_CHECK(std::fabs(glm::dot(b.forward, b.right)) < 1e-3f && std::fabs(glm::dot(b.forward, b.up)) < 1e-3f);
+  AG_FUZZ_CHECK(std::isfinite(b.half_w) && std::isfinite(b.half_h) && b.half_h > 0.0f);
+}
+
+}  // namespace ag::fuzz

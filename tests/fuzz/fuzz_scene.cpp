@@ -47,9 +47,7 @@ void check_scene(const Scene& s) {
   AG_FUZZ_CHECK(s.render.width >= 1 && s.render.height >= 1 && s.render.spp >= 1 && s.render.max_depth >= 1);
   // The camera the raytrace stage is given: a finite, orthonormal basis.
   const CameraBasis b = camera_basis(pose_from(s.camera), float(s.render.width) / float(s.render.height));
-  AG_FUZZ_CHECK(fuzz::unit(b.forward) && fuzz::unit(b.right) && fuzz::unit(b.up));
-  AG_FUZZ_CHECK(std::fabs(glm::dot(b.forward, b.right)) < 1e-3f && std::fabs(glm::dot(b.forward, b.up)) < 1e-3f);
-  AG_FUZZ_CHECK(std::isfinite(b.half_w) && std::isfinite(b.half_h) && b.half_h > 0.0f);
+  fuzz::check_basis(b);
   AG_FUZZ_CHECK(fuzz::finite(b.top_left) && fuzz::finite(b.horizontal) && fuzz::finite(b.vertical));
 }
 

@@ -29,23 +29,17 @@ bin=${AFTERGLOW_BIN:-$root/build/afterglow}
 sbatch_args=()
 positional=()
 while (($#)); do
+  # --name=value is --name value.
+  [[ $1 == --?*=* ]] && set -- "${1%%=*}" "${1#*=}" "${@:2}"
   case "$1" in
     --frames) frames=${2:?}; shift 2 ;;
-    --frames=*) frames=${1#*=}; shift ;;
     --chunk) chunk=${2:?}; shift 2 ;;
-    --chunk=*) chunk=${1#*=}; shift ;;
     --preroll) preroll=${2:?}; shift 2 ;;
-    --preroll=*) preroll=${1#*=}; shift ;;
     --bin) bin=${2:?}; shift 2 ;;
-    --bin=*) bin=${1#*=}; shift ;;
     --logs) logs=${2:?}; shift 2 ;;
-    --logs=*) logs=${1#*=}; shift ;;
     --retries) retries=${2:?}; shift 2 ;;
-    --retries=*) retries=${1#*=}; shift ;;
     --poll) poll=${2:?}; shift 2 ;;
-    --poll=*) poll=${1#*=}; shift ;;
     --sbatch-arg) sbatch_args+=("${2:?}"); shift 2 ;;
-    --sbatch-arg=*) sbatch_args+=("${1#*=}"); shift ;;
     -h|--help) usage 0 ;;
     --) shift; break ;;
     -*) die "unknown option '$1' (see --help)" ;;
