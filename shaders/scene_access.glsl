@@ -4,24 +4,25 @@
 // block and kLargeScene. Ifs, not ?:, so that no load of the unused side is
 // ever emitted; the specialised pipeline keeps one side only.
 
-layout(std430, binding = kSceneBindingSpheres) readonly buffer SphereBuffer { Sphere scene_spheres[]; };
-layout(std430, binding = kSceneBindingMaterials) readonly buffer MaterialBuffer { Material scene_materials[]; };
-layout(std430, binding = kSceneBindingLights) readonly buffer LightBuffer { Light scene_lights[]; };
-layout(std430, binding = kSceneBindingBvh) readonly buffer BvhBuffer { BvhNode bvh_nodes[]; };
+layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer SphereArray { Sphere v[]; };
+layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer MaterialArray { Material v[]; };
+layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer LightArray { Light v[]; };
+layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer BvhArray { BvhNode v[]; };
 
 vec4 sphere_geometry(uint i) {
-  if (kLargeScene) return scene_spheres[i].center_radius;
+  if (kLargeScene) return SphereArray(scene.addresses.spheres_materials.xy).v[i].center_radius;
   return scene.spheres[i].center_radius;
 }
 uint sphere_material(uint i) {
-  if (kLargeScene) return scene_spheres[i].material;
+  if (kLargeScene) return SphereArray(scene.addresses.spheres_materials.xy).v[i].material;
   return scene.spheres[i].material;
 }
 Material material_at(uint i) {
-  if (kLargeScene) return scene_materials[i];
+  if (kLargeScene) return MaterialArray(scene.addresses.spheres_materials.zw).v[i];
   return scene.materials[i];
 }
 Light light_at(uint i) {
-  if (kLargeScene) return scene_lights[i];
+  if (kLargeScene) return LightArray(scene.addresses.lights_bvh.xy).v[i];
   return scene.lights[i];
 }
+BvhNode bvh_node(uint i) { return BvhArray(scene.addresses.lights_bvh.zw).v[i]; }

@@ -17,6 +17,8 @@ using uint = uint32_t;
 #define AG_CONST inline constexpr uint
 #else
 #define AG_CONST const uint
+#extension GL_EXT_buffer_reference : require
+#extension GL_EXT_buffer_reference_uvec2 : require
 #endif
 
 // Workgroup size of the per-pixel stages. llvmpipe showed no difference between
@@ -292,11 +294,20 @@ struct BvhNode {
   vec4 hi;  // xyz its maximum
 };
 
+// Where a large scene's buffers are (their device addresses, low and high
+// 32 bits): the shaders read them through these (scene_access.glsl), not
+// through descriptors. Zero for a small scene.
+struct SceneAddresses {
+  uvec4 spheres_materials;  // xy the Sphere array, zw the Material array
+  uvec4 lights_bvh;         // xy the Light array, zw the BvhNode array
+};
+
 struct SceneUniforms {
   Sphere spheres[kMaxSpheres];
   Plane planes[kMaxPlanes];
   Material materials[kMaxMaterials];
   Light lights[kMaxLights];
+  SceneAddresses addresses;
 };
 
 struct FrameUniforms {

@@ -69,7 +69,7 @@ void closest_sphere_bvh(vec3 o, vec3 d, inout float best_t, inout vec4 best_cr, 
   uint stack[kBvhMaxDepth];
   float stack_t[kBvhMaxDepth];
   uint sp = 0u;
-  BvhNode root = bvh_nodes[0];
+  BvhNode root = bvh_node(0u);
   uint ref = bvh_ref(root);
   float t_ref = intersect_box(root, o, inv_d, best_t);  // the entry distance of node ref
   while (true) {
@@ -78,12 +78,11 @@ void closest_sphere_bvh(vec3 o, vec3 d, inout float best_t, inout vec4 best_cr, 
       for (uint j = 0u; j < kBvhLeafSize; ++j) {
         if (j < count) {
           uint k = first + j;
-          vec4 cr = scene_spheres[k].center_radius;
+          vec4 cr = sphere_geometry(k);
           float t = intersect_sphere(o, d, cr.xyz, cr.w, 0.0, best_t);
           if (t < best_t) {
             best_t = t;
             best_cr = cr;
-            best_material = scene_spheres[k].material;
             best_object = k + 1u;
           }
         }
@@ -99,7 +98,7 @@ void closest_sphere_bvh(vec3 o, vec3 d, inout float best_t, inout vec4 best_cr, 
       count = ref & 15u;
     }
     if (count == 0u && t_ref < best_t) {
-      BvhNode na = bvh_nodes[first], nb = bvh_nodes[first + 1u];
+      BvhNode na = bvh_node(first), nb = bvh_node(first + 1u);
       float ta = intersect_box(na, o, inv_d, best_t);
       float tb = intersect_box(nb, o, inv_d, best_t);
       uint a = bvh_ref(na), b = bvh_ref(nb);
@@ -120,6 +119,8 @@ void closest_sphere_bvh(vec3 o, vec3 d, inout float best_t, inout vec4 best_cr, 
       t_ref = ta;  // kInfinity when both miss: the next turn pops
     }
   }
+  // The winner's material once, not at every hit on the way.
+  if (best_object != 0u) best_material = sphere_material(best_object - 1u);
 }
 
 // Whether any sphere lies along the ray before t_max: closest_sphere_bvh's
@@ -128,7 +129,7 @@ bool sphere_blocks_bvh(vec3 o, vec3 d, float t_max) {
   vec3 inv_d = 1.0 / d;
   uint stack[kBvhMaxDepth];
   uint sp = 0u;
-  BvhNode root = bvh_nodes[0];
+  BvhNode root = bvh_node(0u);
   uint ref = bvh_ref(root);
   bool visit = intersect_box(root, o, inv_d, t_max) != kInfinity;
   while (true) {
@@ -136,7 +137,7 @@ bool sphere_blocks_bvh(vec3 o, vec3 d, float t_max) {
     if (visit && count > 0u) {
       for (uint j = 0u; j < kBvhLeafSize; ++j) {
         if (j < count) {
-          vec4 cr = scene_spheres[first + j].center_radius;
+          vec4 cr = sphere_geometry(first + j);
           if (intersect_sphere(o, d, cr.xyz, cr.w, 0.0, t_max) != kInfinity) return true;
         }
       }
@@ -151,7 +152,7 @@ bool sphere_blocks_bvh(vec3 o, vec3 d, float t_max) {
       visit = true;
     }
     if (count == 0u) {
-      BvhNode na = bvh_nodes[first], nb = bvh_nodes[first + 1u];
+      BvhNode na = bvh_node(first), nb = bvh_node(first + 1u);
       bool a = intersect_box(na, o, inv_d, t_max) != kInfinity;
       bool b = intersect_box(nb, o, inv_d, t_max) != kInfinity;
       if (a && b) {

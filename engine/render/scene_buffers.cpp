@@ -47,7 +47,8 @@ template <typename T>
 vk::Buffer upload(const vk::Context& ctx, const std::vector<T>& data, uint64_t& bytes, const char* what) {
   // At least one element: a small scene binds these as stand-ins.
   const VkDeviceSize size = std::max<VkDeviceSize>(sizeof(T), data.size() * sizeof(T));
-  vk::Buffer b = vk::create_host_buffer(ctx, size, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, what);
+  vk::Buffer b = vk::create_host_buffer(
+      ctx, size, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_SHADER_DEVICE_ADDRESS_BIT, what);
   std::memset(b.mapped, 0, size);
   if (!data.empty()) std::memcpy(b.mapped, data.data(), data.size() * sizeof(T));
   bytes += size;
@@ -124,6 +125,9 @@ void fill_scene_buffers(const vk::Context& ctx, const Scene& scene, SceneLayout 
   b.materials = upload(ctx, materials, b.bytes, "the scene's materials");
   b.lights = upload(ctx, lights, b.bytes, "the scene's lights");
   b.bvh = upload(ctx, bvh.nodes, b.bytes, "the BVH");
+  auto split = [](VkDeviceAddress a) { return glm::uvec2(uint32_t(a), uint32_t(a >> 32)); };
+  block->addresses.spheres_materials = glm::uvec4(split(b.spheres.address), split(b.materials.address));
+  block->addresses.lights_bvh = glm::uvec4(split(b.lights.address), split(b.bvh.address));
   b.bvh_nodes = uint32_t(bvh.nodes.size());
   b.bvh_depth = bvh.depth;
   b.bvh_build_ms = bvh.build_ms;

@@ -132,7 +132,15 @@ DeviceInfo describe(VkPhysicalDevice pd, uint32_t index) {
   d.api_version = props.properties.apiVersion;
   bool sync2 = d.api_version >= VK_API_VERSION_1_3 ||
                has_device_extension(pd, VK_KHR_SYNCHRONIZATION_2_EXTENSION_NAME);
-  d.usable = d.api_version >= VK_API_VERSION_1_2 && compute_queue_family(pd) >= 0 && sync2;
+  bool address = false;
+  if (d.api_version >= VK_API_VERSION_1_2) {
+    VkPhysicalDeviceBufferDeviceAddressFeatures bda{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_BUFFER_DEVICE_ADDRESS_FEATURES};
+    VkPhysicalDeviceFeatures2 features{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
+    features.pNext = &bda;
+    vkGetPhysicalDeviceFeatures2(pd, &features);
+    address = bda.bufferDeviceAddress == VK_TRUE;
+  }
+  d.usable = d.api_version >= VK_API_VERSION_1_2 && compute_queue_family(pd) >= 0 && sync2 && address;
   return d;
 }
 
@@ -152,7 +160,7 @@ int choose_device(const std::vector<DeviceInfo>& infos, const std::string& wante
     for (const auto& d : infos) {
       bool match = numeric ? d.index == uint32_t(std::stoul(wanted)) : d.name.find(wanted) != std::string::npos;
       if (!match) continue;
-      if (!d.usable) throw DeviceError("device '" + d.name + "' lacks Vulkan 1.2, a compute queue or synchronization2");
+      if (!d.usable) throw DeviceError("device '" + d.name + "' lacks Vulkan 1.2, a compute queue, synchronization2 or bufferDeviceAddress");
       return int(d.index);
     }
     throw DeviceError("--device " + wanted + ": no such device (see 'afterglow devices')");
@@ -162,7 +170,7 @@ int choose_device(const std::vector<DeviceInfo>& infos, const std::string& wante
       if (d.usable && d.type == type) return int(d.index);
   for (const auto& d : infos)
     if (d.usable) return int(d.index);
-  throw DeviceError("no usable Vulkan device (needs Vulkan 1.2, a compute queue and synchronization2)");
+  throw DeviceError("no usable Vulkan device (needs Vulkan 1.2, a compute queue, synchronization2 and bufferDeviceAddress)");
 }
 
 }  // namespace
@@ -252,6 +260,12 @@ Context::Context(const ContextOptions& options) {
 
   VkPhysicalDeviceSynchronization2Features sync2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SYNCHRONIZATION_2_FEATURES};
   sync2.synchronization2 = VK_TRUE;
+  // A large scene's buffers are read through their addresses (scene_access.glsl):
+  // llvmpipe gathers a load from an address in one masked gather, where a
+  // storage buffer's load at a per-lane offset is a loop over the lanes.
+  VkPhysicalDeviceBufferDeviceAddressFeatures address{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_BUFFER_DEVICE_ADDRESS_FEATURES};
+  address.bufferDeviceAddress = VK_TRUE;
+  sync2.pNext = &address;
   float priority = 1.0f;
   VkDeviceQueueCreateInfo queue_info{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
   queue_info.queueFamilyIndex = queue_family;

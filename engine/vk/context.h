@@ -42,7 +42,7 @@ struct DeviceInfo {
   std::string driver;  // driver name and info
   uint32_t api_version = 0;
   VkDriverId driver_id = VkDriverId(0);
-  bool usable = false;  // has a compute queue, Vulkan 1.2 and synchronization2
+  bool usable = false;  // has a compute queue, Vulkan 1.2, synchronization2 and bufferDeviceAddress
 };
 
 // Lists the physical devices; throws DeviceError when there is no Vulkan at all.

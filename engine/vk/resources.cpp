@@ -21,9 +21,13 @@ const char* format_name(VkFormat f) {
 // One allocation per resource: the engine has a few dozen, all long-lived. A
 // failure names the resource (what) and its size: out of memory is exit 75.
 VkDeviceMemory allocate(const Context& ctx, const VkMemoryRequirements& req, VkMemoryPropertyFlags props,
-                        const std::string& what) {
+                        bool device_address, const std::string& what) {
   VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
   alloc.allocationSize = req.size;
+  // A buffer the shaders read through its address needs memory that has one.
+  VkMemoryAllocateFlagsInfo flags{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_FLAGS_INFO};
+  flags.flags = VK_MEMORY_ALLOCATE_DEVICE_ADDRESS_BIT;
+  if (device_address) alloc.pNext = &flags;
   alloc.memoryTypeIndex = ctx.find_memory_type(req.memoryTypeBits, props);
   VkDeviceMemory memory = VK_NULL_HANDLE;
   const bool host = (props & VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT) != 0;
@@ -46,12 +50,18 @@ Buffer create_buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags u
   VkMemoryRequirements req;
   vkGetBufferMemoryRequirements(ctx.device, b.buffer, &req);
   try {
-    b.memory = allocate(ctx, req, props, what + " (" + byte_size(size) + ")");
+    b.memory = allocate(ctx, req, props, (usage & VK_BUFFER_USAGE_SHADER_DEVICE_ADDRESS_BIT) != 0,
+                        what + " (" + byte_size(size) + ")");
   } catch (...) {
     vkDestroyBuffer(ctx.device, b.buffer, nullptr);
     throw;
   }
   VK_CHECK(vkBindBufferMemory(ctx.device, b.buffer, b.memory, 0));
+  if (usage & VK_BUFFER_USAGE_SHADER_DEVICE_ADDRESS_BIT) {
+    VkBufferDeviceAddressInfo address{VK_STRUCTURE_TYPE_BUFFER_DEVICE_ADDRESS_INFO};
+    address.buffer = b.buffer;
+    b.address = vkGetBufferDeviceAddress(ctx.device, &address);
+  }
   return b;
 }
 
@@ -111,7 +121,7 @@ Image create_storage_image(const Context& ctx, uint32_t width, uint32_t height, 
   VkMemoryRequirements req;
   vkGetImageMemoryRequirements(ctx.device, img.image, &req);
   try {
-    img.memory = allocate(ctx, req, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT,
+    img.memory = allocate(ctx, req, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, false,
                           what + " (" + std::to_string(width) + "x" + std::to_string(height) + " " +
                               format_name(format) + ", " + byte_size(req.size) + ")");
   } catch (...) {

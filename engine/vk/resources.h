@@ -17,6 +17,7 @@ struct Buffer {
   VkDeviceMemory memory = VK_NULL_HANDLE;
   VkDeviceSize size = 0;
   void* mapped = nullptr;  // non-null for host-visible buffers (persistently mapped)
+  VkDeviceAddress address = 0;  // with VK_BUFFER_USAGE_SHADER_DEVICE_ADDRESS_BIT: where the shaders read it
 };
 
 // Host-visible, coherent: used for uniforms, scene data and read-back. lavapipe
