@@ -100,11 +100,16 @@ AG_CONST kSceneBindingSpheres = 24;    // storage buffer of Sphere, in BVH leaf 
 AG_CONST kSceneBindingMaterials = 25;  // storage buffer of Material
 AG_CONST kSceneBindingLights = 26;     // storage buffer of Light
 AG_CONST kSceneBindingBvh = 27;        // storage buffer of BvhNode, the root first
-// The BVH: a node's two children are side by side; a leaf holds at most
-// kBvhLeafSize spheres; the traversal's stack holds kBvhMaxDepth nodes, and
-// the builder never goes deeper.
+// The BVH: a 4-wide tree (BvhNode), collapsed from a binary one that is never
+// deeper than kBvhMaxDepth; a leaf holds at most kBvhLeafSize spheres. Every
+// wide node's interior children lie at least two binary levels below it, so
+// the wide tree is at most kBvhMaxDepth / 2 nodes deep, and the traversal,
+// which pushes at most three children a node, needs a stack of
+// kBvhStackSize (its unconditional writes included: trace.glsl).
 AG_CONST kBvhLeafSize = 4;
 AG_CONST kBvhMaxDepth = 40;
+AG_CONST kBvhWideDepth = kBvhMaxDepth / 2;
+AG_CONST kBvhStackSize = 3 * kBvhWideDepth + 3;
 
 // Descriptor set 0 of the reprojection-accumulate stage.
 AG_CONST kAcBindingFrame = 0;        // uniform FrameUniforms
@@ -285,13 +290,17 @@ struct Light {
   uint pad0, pad1, pad2;
 };
 
-// lo.w: the first child (interior node) or the first sphere (leaf); hi.w: the
-// leaf's sphere count, 0 for an interior node; both uint bits in a float. The
-// traversal carries the two as one uint, first << 4 | count (trace.glsl
-// bvh_ref): first stays below 2^28 (at most 2^25 spheres, twice as many nodes).
+// A node of the 4-wide BVH: its four children's boxes, one child a component
+// (so a ray tests the four in vector operations), and the children as the
+// traversal carries them, first << 4 | count: count 0 an interior node, first
+// its index; else a leaf of count spheres from first (first stays below 2^28:
+// at most 2^25 spheres and fewer nodes). A slot with no child has the box
+// lo = hi = +inf, which no ray enters (the slab test of an empty box with
+// lo = +inf, hi = -inf would read as all of space). Node 0 is the root.
 struct BvhNode {
-  vec4 lo;  // xyz the box's minimum corner
-  vec4 hi;  // xyz its maximum
+  vec4 lo_x, lo_y, lo_z;  // the children's boxes' minimum corners
+  vec4 hi_x, hi_y, hi_z;  // and maximum corners
+  uvec4 child;
 };
 
 // Where a large scene's buffers are (their device addresses, low and high
@@ -356,7 +365,7 @@ struct FrameUniforms {
 static_assert(sizeof(RaytracePass) == 16);
 static_assert(sizeof(ExtraListHeader) == 32);
 static_assert(sizeof(Sphere) == 32);
-static_assert(sizeof(BvhNode) == 32);
+static_assert(sizeof(BvhNode) == 112);
 static_assert(sizeof(Plane) == 32);
 static_assert(sizeof(Material) == 96);
 static_assert(sizeof(FrameUniforms) == 128 + 16 * 16);

@@ -36,42 +36,50 @@ struct Hit {
   uint object;   // sphere i: i + 1, plane j: kChainPlane + j (shared.h kChain*)
 };
 
-// The entry distance of the ray into a node's box (slabs), or kInfinity when
-// it misses or enters past t_max.
-float intersect_box(BvhNode n, vec3 o, vec3 inv_d, float t_max) {
-  vec3 t0 = (n.lo.xyz - o) * inv_d, t1 = (n.hi.xyz - o) * inv_d;
-  vec3 tn = min(t0, t1), tf = max(t0, t1);
-  float enter = max(max(tn.x, tn.y), max(tn.z, 0.0));
-  float exit = min(min(tf.x, tf.y), min(tf.z, t_max));
-  return enter <= exit ? enter : kInfinity;
+// The entry distances of the ray into a node's four child boxes (slabs), one
+// a component, kInfinity where it misses or enters past t_max.
+vec4 intersect_boxes(BvhNode n, vec3 o, vec3 inv_d, float t_max) {
+  vec4 tx0 = (n.lo_x - o.x) * inv_d.x, tx1 = (n.hi_x - o.x) * inv_d.x;
+  vec4 ty0 = (n.lo_y - o.y) * inv_d.y, ty1 = (n.hi_y - o.y) * inv_d.y;
+  vec4 tz0 = (n.lo_z - o.z) * inv_d.z, tz1 = (n.hi_z - o.z) * inv_d.z;
+  vec4 enter = max(max(min(tx0, tx1), min(ty0, ty1)), max(min(tz0, tz1), vec4(0.0)));
+  vec4 exit = min(min(max(tx0, tx1), max(ty0, ty1)), min(max(tz0, tz1), vec4(t_max)));
+  return mix(vec4(kInfinity), enter, lessThanEqual(enter, exit));
 }
 
-// A node as the traversal carries it: its first child (interior) or first
-// sphere (leaf) and its leaf count, packed in one uint (first << 4 | count;
-// the count is at most kBvhLeafSize, first below 2^28). The traversal never
-// reads a node it visits, only its children, which lie side by side: a visit
-// reads two nodes (the children's boxes), not three.
-uint bvh_ref(BvhNode n) { return (floatBitsToUint(n.lo.w) << 4u) | floatBitsToUint(n.hi.w); }
+// Orders children a and b of a node by entry distance (a step of a sorting network).
+void order_children(inout float ta, inout float tb, inout uint ra, inout uint rb) {
+  bool swap = tb < ta;
+  float t = swap ? tb : ta;
+  uint r = swap ? rb : ra;
+  tb = swap ? ta : tb;
+  rb = swap ? ra : rb;
+  ta = t;
+  ra = r;
+}
 
-// The nearest sphere through the BVH (a large scene): children are tested
-// from their parent, the nearer visited next and the other pushed with its
-// entry distance, skipped when popped behind the nearest hit so far. One loop
-// whose turn does a leaf (its spheres unrolled), the pop after it and an
-// interior node: llvmpipe runs a loop until its last lane is done, and both
-// sides of a branch whenever its lanes disagree, so nested loops (a leaf's
-// spheres, the pops) would keep every lane waiting for the slowest at each
-// level, and a turn of either a leaf or a node would cost both. The same
-// closest hits as brute force on the CPU (engine/scene/bvh.cpp, tested) and on
-// the device (the two layouts give the same bytes, tested).
+// A node as the traversal carries it: its reference, first << 4 | count
+// (shared.h BvhNode), and its entry distance. The nearest sphere through the
+// BVH (a large scene): a node's four children are tested from it, sorted by
+// entry distance, the nearest visited next and the others pushed, farthest
+// first, each with its distance, and skipped when popped behind the nearest
+// hit so far. One loop whose turn does a leaf (its spheres unrolled), the pop
+// after it and an interior node: llvmpipe runs a loop until its last lane is
+// done, and both sides of a branch whenever its lanes disagree, so nested
+// loops (a leaf's spheres, the pops) would keep every lane waiting for the
+// slowest at each level, and a turn of either a leaf or a node would cost
+// both. A push writes its slot whether or not the child is entered and moves
+// the top only when it is: no branch per child. The same closest hits as
+// brute force on the CPU (engine/scene/bvh.cpp, tested) and on the device
+// (the two layouts give the same bytes, tested).
 void closest_sphere_bvh(vec3 o, vec3 d, inout float best_t, inout vec4 best_cr, inout uint best_material,
                         inout uint best_object) {
   vec3 inv_d = 1.0 / d;
-  uint stack[kBvhMaxDepth];
-  float stack_t[kBvhMaxDepth];
+  uint stack[kBvhStackSize];
+  float stack_t[kBvhStackSize];
   uint sp = 0u;
-  BvhNode root = bvh_node(0u);
-  uint ref = bvh_ref(root);
-  float t_ref = intersect_box(root, o, inv_d, best_t);  // the entry distance of node ref
+  uint ref = 0u;  // the root, an interior node
+  float t_ref = 0.0;
   while (true) {
     uint first = ref >> 4u, count = ref & 15u;
     if (count > 0u && t_ref < best_t) {
@@ -98,25 +106,25 @@ void closest_sphere_bvh(vec3 o, vec3 d, inout float best_t, inout vec4 best_cr, 
       count = ref & 15u;
     }
     if (count == 0u && t_ref < best_t) {
-      BvhNode na = bvh_node(first), nb = bvh_node(first + 1u);
-      float ta = intersect_box(na, o, inv_d, best_t);
-      float tb = intersect_box(nb, o, inv_d, best_t);
-      uint a = bvh_ref(na), b = bvh_ref(nb);
-      if (tb < ta) {
-        float tt = ta;
-        ta = tb;
-        tb = tt;
-        uint r = a;
-        a = b;
-        b = r;
-      }
-      if (tb != kInfinity) {
-        stack[sp] = b;
-        stack_t[sp] = tb;
-        ++sp;
-      }
-      ref = a;
-      t_ref = ta;  // kInfinity when both miss: the next turn pops
+      BvhNode n = bvh_node(first);
+      vec4 t = intersect_boxes(n, o, inv_d, best_t);
+      uvec4 r = n.child;
+      order_children(t.x, t.y, r.x, r.y);
+      order_children(t.z, t.w, r.z, r.w);
+      order_children(t.x, t.z, r.x, r.z);
+      order_children(t.y, t.w, r.y, r.w);
+      order_children(t.y, t.z, r.y, r.z);
+      stack[sp] = r.w;
+      stack_t[sp] = t.w;
+      sp += t.w != kInfinity ? 1u : 0u;
+      stack[sp] = r.z;
+      stack_t[sp] = t.z;
+      sp += t.z != kInfinity ? 1u : 0u;
+      stack[sp] = r.y;
+      stack_t[sp] = t.y;
+      sp += t.y != kInfinity ? 1u : 0u;
+      ref = r.x;
+      t_ref = t.x;  // kInfinity when all miss: the next turn pops
     }
   }
   // The winner's material once, not at every hit on the way.
@@ -127,11 +135,10 @@ void closest_sphere_bvh(vec3 o, vec3 d, inout float best_t, inout vec4 best_cr, 
 // traversal without the ordering, stopping at the first hit.
 bool sphere_blocks_bvh(vec3 o, vec3 d, float t_max) {
   vec3 inv_d = 1.0 / d;
-  uint stack[kBvhMaxDepth];
+  uint stack[kBvhStackSize];
   uint sp = 0u;
-  BvhNode root = bvh_node(0u);
-  uint ref = bvh_ref(root);
-  bool visit = intersect_box(root, o, inv_d, t_max) != kInfinity;
+  uint ref = 0u;
+  bool visit = true;
   while (true) {
     uint first = ref >> 4u, count = ref & 15u;
     if (visit && count > 0u) {
@@ -152,15 +159,24 @@ bool sphere_blocks_bvh(vec3 o, vec3 d, float t_max) {
       visit = true;
     }
     if (count == 0u) {
-      BvhNode na = bvh_node(first), nb = bvh_node(first + 1u);
-      bool a = intersect_box(na, o, inv_d, t_max) != kInfinity;
-      bool b = intersect_box(nb, o, inv_d, t_max) != kInfinity;
-      if (a && b) {
-        stack[sp] = bvh_ref(nb);
-        ++sp;
+      BvhNode n = bvh_node(first);
+      bvec4 hit = notEqual(intersect_boxes(n, o, inv_d, t_max), vec4(kInfinity));
+      uvec4 r = n.child;
+      // Visit the first child entered; push the others entered.
+      stack[sp] = r.w;
+      sp += hit.w ? 1u : 0u;
+      stack[sp] = r.z;
+      sp += hit.z ? 1u : 0u;
+      stack[sp] = r.y;
+      sp += hit.y ? 1u : 0u;
+      // When x is not entered, the last push is the next: pop it in place.
+      visit = any(hit);
+      if (hit.x) {
+        ref = r.x;
+      } else if (visit) {
+        --sp;
+        ref = stack[sp];
       }
-      ref = a ? bvh_ref(na) : bvh_ref(nb);
-      visit = a || b;
     }
   }
   return false;

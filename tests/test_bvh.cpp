@@ -39,7 +39,7 @@ glm::vec3 random_direction(std::mt19937& rng) {
 void expect_same_hits(const std::vector<SphereObject>& spheres, std::mt19937& rng, int rays, float origin_extent,
                       const char* what) {
   Bvh bvh = build_bvh(spheres);
-  EXPECT_LE(bvh.depth, gpu::kBvhMaxDepth) << what;
+  EXPECT_LE(bvh.depth, gpu::kBvhWideDepth) << what;
   std::uniform_real_distribution<float> pos(-origin_extent, origin_extent);
   int hits = 0, mismatches = 0;
   std::uniform_int_distribution<size_t> pick(0, spheres.size() - 1);
@@ -81,13 +81,13 @@ TEST(Bvh, DegenerateScenesStayWithinTheStack) {
   // Every sphere at one centre: no SAH split exists; median splits keep it balanced.
   std::vector<SphereObject> same(100000, SphereObject{glm::vec3(1, 2, 3), 0.5f, 0});
   Bvh a = build_bvh(same);
-  EXPECT_LE(a.depth, gpu::kBvhMaxDepth);
+  EXPECT_LE(a.depth, gpu::kBvhWideDepth);
   // Spheres on a line with geometrically growing gaps: the SAH alone would
   // peel one sphere a level.
   std::vector<SphereObject> line;
   for (int i = 0; i < 2000; ++i) line.push_back({glm::vec3(std::pow(1.01f, float(i)), 0, 0), 0.001f, 0});
   Bvh b = build_bvh(line);
-  EXPECT_LE(b.depth, gpu::kBvhMaxDepth);
+  EXPECT_LE(b.depth, gpu::kBvhWideDepth);
   expect_same_hits(line, rng, 20000, 3.0f, "a line of growing gaps");
   // One sphere, and none.
   Bvh one = build_bvh({SphereObject{glm::vec3(0), 1.0f, 0}});

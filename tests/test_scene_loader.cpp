@@ -231,7 +231,7 @@ TEST(SceneLoader, BvhOfCentresAtTheEdgeOfFloat) {
                                  "\"objects\": [" + objects + "]"),
                         "edge.json");
   Bvh bvh = build_bvh(s.spheres);
-  EXPECT_LE(bvh.depth, gpu::kBvhMaxDepth);
+  EXPECT_LE(bvh.depth, gpu::kBvhWideDepth);
   std::vector<uint32_t> order = bvh.order;
   std::sort(order.begin(), order.end());
   for (uint32_t i = 0; i < order.size(); ++i) EXPECT_EQ(order[i], i);

@@ -55,10 +55,10 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
   };
   add_scene_bindings(bindings);
   // Equal passes: the largest divisor of spp within the loop budget. A ray
-  // through the BVH loops over the nodes it visits (at most about four a
-  // level, the pops included) and a leaf's spheres, for the path segment and
-  // its shadow ray.
-  const uint32_t per_segment = st.scene.large ? 2 * (4 * st.scene.bvh_depth + gpu::kBvhLeafSize) : 1;
+  // through the BVH loops over the nodes it visits (at most about eight a
+  // level of the 4-wide tree, the pops included) and a leaf's spheres, for
+  // the path segment and its shadow ray.
+  const uint32_t per_segment = st.scene.large ? 2 * (8 * st.scene.bvh_depth + gpu::kBvhLeafSize) : 1;
   const uint32_t max_per_pass = s.samples_per_pass
                                     ? s.samples_per_pass
                                     : std::max(1u, gpu::kLoopBudgetPerPass / ((s.max_depth + 1) * per_segment));

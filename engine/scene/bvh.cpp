@@ -4,8 +4,8 @@
 #include <array>
 #include <chrono>
 #include <cmath>
-#include <cstring>
 #include <limits>
+#include <stdexcept>
 
 namespace ag {
 namespace {
@@ -27,30 +27,23 @@ struct Box {
   }
 };
 
-float bits_to_float(uint32_t u) {
-  float f;
-  std::memcpy(&f, &u, 4);
-  return f;
-}
-uint32_t float_to_bits(float f) {
-  uint32_t u;
-  std::memcpy(&u, &f, 4);
-  return u;
-}
-
 constexpr int kBins = 16;
+
+// A node of the binary tree the wide one is collapsed from: its two children
+// side by side from first (count 0), or a leaf of count spheres from first.
+struct BinNode {
+  Box box;
+  uint32_t first = 0, count = 0;
+};
 
 struct Builder {
   const std::vector<Box>& boxes;
   const std::vector<glm::vec3>& centroids;
   std::vector<uint32_t>& order;
-  std::vector<gpu::BvhNode>& nodes;
+  std::vector<BinNode>& nodes;
   uint32_t max_depth = 0;
 
-  void set(uint32_t node, const Box& b, uint32_t first, uint32_t count) {
-    nodes[node].lo = glm::vec4(b.lo, bits_to_float(first));
-    nodes[node].hi = glm::vec4(b.hi, bits_to_float(count));
-  }
+  void set(uint32_t node, const Box& b, uint32_t first, uint32_t count) { nodes[node] = {b, first, count}; }
 
   // Fills nodes[node] with the subtree over order[begin, end).
   void build(uint32_t node, uint32_t begin, uint32_t end, uint32_t depth) {
@@ -137,6 +130,69 @@ struct Builder {
   }
 };
 
+// The 4-wide tree from the binary one. A wide node takes a binary interior
+// node's two children and opens interior ones among them, the shallowest
+// first (the largest box among equals), until it has four: so every interior
+// child of a wide node is at least two binary levels below it, and the wide
+// tree at most half as deep (shared.h kBvhStackSize).
+struct Collapser {
+  const std::vector<BinNode>& bin;
+  std::vector<gpu::BvhNode>& wide;
+  std::vector<uint32_t>& bin_depth;  // of each binary node, root 1
+  uint32_t max_depth = 0;
+
+  static void set_slot(gpu::BvhNode& w, int i, const Box& b, uint32_t ref) {
+    w.lo_x[i] = b.lo.x, w.lo_y[i] = b.lo.y, w.lo_z[i] = b.lo.z;
+    w.hi_x[i] = b.hi.x, w.hi_y[i] = b.hi.y, w.hi_z[i] = b.hi.z;
+    w.child[i] = ref;
+  }
+
+  // Fills wide[w] with the children of binary interior node b (or with b itself, a leaf root).
+  void collapse(uint32_t w, uint32_t b, uint32_t depth) {
+    max_depth = std::max(max_depth, depth);
+    std::vector<uint32_t> kids;
+    if (bin[b].count > 0) {
+      kids = {b};
+    } else {
+      kids = {bin[b].first, bin[b].first + 1};
+    }
+    while (kids.size() < 4) {
+      int open = -1;
+      for (int i = 0; i < int(kids.size()); ++i) {
+        const BinNode& k = bin[kids[i]];
+        if (k.count > 0) continue;
+        if (open < 0 || bin_depth[kids[i]] < bin_depth[kids[open]] ||
+            (bin_depth[kids[i]] == bin_depth[kids[open]] && k.box.area() > bin[kids[open]].box.area()))
+          open = i;
+      }
+      if (open < 0) break;
+      const uint32_t c = kids[open];
+      kids[open] = bin[c].first;
+      kids.push_back(bin[c].first + 1);
+    }
+    const float inf = std::numeric_limits<float>::infinity();
+    Box none;
+    none.lo = none.hi = glm::vec3(inf);
+    std::vector<std::pair<uint32_t, uint32_t>> interior;  // (wide slot index, binary node)
+    for (int i = 0; i < 4; ++i) {
+      if (i >= int(kids.size())) {
+        set_slot(wide[w], i, none, 0);
+        continue;
+      }
+      const BinNode& k = bin[kids[i]];
+      if (k.count > 0) {
+        set_slot(wide[w], i, k.box, (k.first << 4) | k.count);
+      } else {
+        const uint32_t child = uint32_t(wide.size());
+        wide.emplace_back();
+        set_slot(wide[w], i, k.box, child << 4);
+        interior.emplace_back(child, kids[i]);
+      }
+    }
+    for (auto [child, node] : interior) collapse(child, node, depth + 1);
+  }
+};
+
 // The shader's intersect_sphere (intersect.glsl), in the same stable form.
 float intersect_sphere(glm::vec3 o, glm::vec3 d, glm::vec3 c, float r, float t_min, float t_max) {
   glm::vec3 f = o - c;
@@ -154,9 +210,11 @@ float intersect_sphere(glm::vec3 o, glm::vec3 d, glm::vec3 c, float r, float t_m
   return std::numeric_limits<float>::infinity();
 }
 
-// The shader's box test (trace.glsl): the entry distance, or infinity.
-float intersect_box(const gpu::BvhNode& n, glm::vec3 o, glm::vec3 inv_d, float t_max) {
-  glm::vec3 t0 = (glm::vec3(n.lo) - o) * inv_d, t1 = (glm::vec3(n.hi) - o) * inv_d;
+// The shader's box test (trace.glsl intersect_boxes): the entry distance into
+// child slot i's box, or infinity.
+float intersect_box(const gpu::BvhNode& n, int i, glm::vec3 o, glm::vec3 inv_d, float t_max) {
+  glm::vec3 lo(n.lo_x[i], n.lo_y[i], n.lo_z[i]), hi(n.hi_x[i], n.hi_y[i], n.hi_z[i]);
+  glm::vec3 t0 = (lo - o) * inv_d, t1 = (hi - o) * inv_d;
   glm::vec3 tn = glm::min(t0, t1), tf = glm::max(t0, t1);
   float enter = std::max(std::max(tn.x, tn.y), std::max(tn.z, 0.0f));
   float exit = std::min(std::min(tf.x, tf.y), std::min(tf.z, t_max));
@@ -177,23 +235,30 @@ Bvh build_bvh(const std::vector<SphereObject>& spheres) {
   }
   bvh.order.resize(spheres.size());
   for (uint32_t i = 0; i < bvh.order.size(); ++i) bvh.order[i] = i;
-  bvh.nodes.reserve(2 * spheres.size() + 1);
   bvh.nodes.resize(1);
   if (spheres.empty()) {
-    // No sphere (a scene of planes with --scene-layout bvh): a root whose box
-    // no ray enters, as the traversals test the root first. The empty Box
-    // would not do: the slab test reads lo = +inf, hi = -inf as all of space,
-    // and a count of 0 makes the root an interior node with children 0 and 1,
-    // a loop past the end of the array.
+    // No sphere (a scene of planes with --scene-layout bvh): a root with no
+    // child, four boxes no ray enters.
     const float inf = std::numeric_limits<float>::infinity();
-    bvh.nodes[0].lo = glm::vec4(inf, inf, inf, bits_to_float(0));
-    bvh.nodes[0].hi = glm::vec4(inf, inf, inf, bits_to_float(0));
+    Box none;
+    none.lo = none.hi = glm::vec3(inf);
+    for (int i = 0; i < 4; ++i) Collapser::set_slot(bvh.nodes[0], i, none, 0);
     bvh.depth = 1;
     return bvh;
   }
-  Builder b{boxes, centroids, bvh.order, bvh.nodes};
+  std::vector<BinNode> bin;
+  bin.reserve(2 * spheres.size() + 1);
+  bin.resize(1);
+  Builder b{boxes, centroids, bvh.order, bin};
   b.build(0, 0, uint32_t(spheres.size()), 1);
-  bvh.depth = b.max_depth;
+  std::vector<uint32_t> bin_depth(bin.size(), 1);
+  for (uint32_t i = 0; i < bin.size(); ++i)
+    if (bin[i].count == 0) bin_depth[bin[i].first] = bin_depth[bin[i].first + 1] = bin_depth[i] + 1;
+  bvh.nodes.reserve(bin.size() / 2 + 1);
+  Collapser c{bin, bvh.nodes, bin_depth};
+  c.collapse(0, 0, 1);
+  bvh.depth = c.max_depth;
+  if (bvh.depth > gpu::kBvhWideDepth) throw std::logic_error("build_bvh: the wide tree is deeper than the stack allows");
   bvh.build_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return bvh;
 }
@@ -214,22 +279,21 @@ CpuHit closest_sphere_brute(const std::vector<SphereObject>& spheres, glm::vec3 
 
 CpuHit closest_sphere_bvh(const Bvh& bvh, const std::vector<SphereObject>& spheres, glm::vec3 o, glm::vec3 d,
                           float t_max) {
-  // trace.glsl's traversal, step for step: a node carried as its first child
-  // or sphere and its count (bvh_ref: first << 4 | count, never read again);
-  // a turn does a leaf, the pop after it and an interior node, whose children
-  // are tested from it, the nearer visited next and the other pushed with its
-  // entry distance, skipped when popped behind the closest hit.
+  // trace.glsl's traversal, step for step: a node carried as its reference
+  // (first << 4 | count) and entry distance; a turn does a leaf, the pop after
+  // it and an interior node, whose four children are tested from it, sorted
+  // by entry distance, the nearest visited next and the others pushed
+  // farthest first, skipped when popped behind the closest hit.
   CpuHit h;
   h.t = t_max;
   const glm::vec3 inv_d = 1.0f / d;
   const float inf = std::numeric_limits<float>::infinity();
-  auto ref_of = [](const gpu::BvhNode& n) { return (float_to_bits(n.lo.w) << 4) | float_to_bits(n.hi.w); };
   if (bvh.nodes.empty()) return CpuHit{};
-  uint32_t stack[gpu::kBvhMaxDepth];
-  float stack_t[gpu::kBvhMaxDepth];
+  uint32_t stack[gpu::kBvhStackSize];
+  float stack_t[gpu::kBvhStackSize];
   uint32_t sp = 0;
-  uint32_t ref = ref_of(bvh.nodes[0]);
-  float t_ref = intersect_box(bvh.nodes[0], o, inv_d, h.t);
+  uint32_t ref = 0;  // the root, an interior node
+  float t_ref = 0;
   for (;;) {
     uint32_t first = ref >> 4, count = ref & 15u;
     if (count > 0 && t_ref < h.t) {  // a leaf
@@ -252,20 +316,27 @@ CpuHit closest_sphere_bvh(const Bvh& bvh, const std::vector<SphereObject>& spher
       count = ref & 15u;
     }
     if (count == 0 && t_ref < h.t) {  // an interior node
-      const gpu::BvhNode &na = bvh.nodes[first], &nb = bvh.nodes[first + 1];
-      float ta = intersect_box(na, o, inv_d, h.t);
-      float tb = intersect_box(nb, o, inv_d, h.t);
-      uint32_t a = ref_of(na), b = ref_of(nb);
-      if (tb < ta) {
-        std::swap(ta, tb);
-        std::swap(a, b);
+      const gpu::BvhNode& n = bvh.nodes[first];
+      float t[4];
+      uint32_t r[4];
+      for (int i = 0; i < 4; ++i) {
+        t[i] = intersect_box(n, i, o, inv_d, h.t);
+        r[i] = n.child[i];
       }
-      if (tb != inf) {
-        stack[sp] = b;
-        stack_t[sp++] = tb;
+      auto order = [&](int a, int b) {  // the shader's sorting network
+        if (t[b] < t[a]) {
+          std::swap(t[a], t[b]);
+          std::swap(r[a], r[b]);
+        }
+      };
+      order(0, 1), order(2, 3), order(0, 2), order(1, 3), order(1, 2);
+      for (int i = 3; i >= 1; --i) {
+        stack[sp] = r[i];
+        stack_t[sp] = t[i];
+        sp += t[i] != inf ? 1 : 0;
       }
-      ref = a;
-      t_ref = ta;  // inf when both miss: the next turn pops
+      ref = r[0];
+      t_ref = t[0];  // inf when all miss: the next turn pops
     }
   }
   if (h.sphere < 0) h.t = 0;

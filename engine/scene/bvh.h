@@ -1,10 +1,10 @@
 // bvh.h: a bounding volume hierarchy over a scene's spheres, built on the CPU
 // at load time, for scenes too large to test every sphere per ray.
 //
-// A binary tree, binned SAH, stored depth-first with a node's two children
-// side by side (so an interior node names only the first), the layout the
-// shader's traversal reads (shared.h BvhNode). The spheres are reordered so
-// that every leaf's spheres are contiguous.
+// Binned SAH builds a binary tree, which is collapsed into a 4-wide one, the
+// layout the shader's traversal reads (shared.h BvhNode: a node holds its
+// four children's boxes). The spheres are reordered so that every leaf's
+// spheres are contiguous.
 #pragma once
 
 #include <cstdint>
@@ -18,11 +18,12 @@ namespace ag {
 struct Bvh {
   std::vector<gpu::BvhNode> nodes;  // nodes[0] is the root
   std::vector<uint32_t> order;      // the sphere at leaf slot k is scene.spheres[order[k]]
-  uint32_t depth = 0;               // the longest root-to-leaf path, in nodes
+  uint32_t depth = 0;               // the longest root-to-leaf path, in wide nodes
   double build_ms = 0;
 };
 
-// Builds the hierarchy over spheres. Never deeper than gpu::kBvhMaxDepth (the
+// Builds the hierarchy over spheres. The binary tree is never deeper than
+// gpu::kBvhMaxDepth, so the wide one never deeper than gpu::kBvhWideDepth (the
 // shader's stack): where the SAH would go deeper, the split is at the median.
 Bvh build_bvh(const std::vector<SphereObject>& spheres);
 

@@ -51,43 +51,50 @@ void check_scene(const Scene& s) {
   AG_FUZZ_CHECK(fuzz::finite(b.top_left) && fuzz::finite(b.horizontal) && fuzz::finite(b.vertical));
 }
 
-// The hierarchy the shader walks: every sphere in exactly one leaf, children
-// inside the node array, never deeper than the traversal's stack.
+// The hierarchy the shader walks: every sphere in exactly one leaf, every
+// node reached once, children inside the node array, never deeper than the
+// traversal's stack allows.
 void check_bvh(const Bvh& bvh, size_t spheres) {
   AG_FUZZ_CHECK(!bvh.nodes.empty());
   AG_FUZZ_CHECK(bvh.order.size() == spheres);
-  if (spheres == 0) {  // one root that no ray enters
+  auto empty_slot = [&](const gpu::BvhNode& n, int i) {
+    return std::isinf(n.lo_x[i]) && n.lo_x[i] > 0 && n.hi_x[i] > 0;
+  };
+  if (spheres == 0) {  // one root with no child: boxes no ray enters
     AG_FUZZ_CHECK(bvh.nodes.size() == 1 && bvh.depth == 1);
-    AG_FUZZ_CHECK(std::isinf(bvh.nodes[0].lo.x) && bvh.nodes[0].lo.x > 0 && bvh.nodes[0].hi.x > 0);
+    for (int i = 0; i < 4; ++i) AG_FUZZ_CHECK(empty_slot(bvh.nodes[0], i));
     return;
   }
-  AG_FUZZ_CHECK(bvh.depth >= 1 && bvh.depth <= gpu::kBvhMaxDepth);
+  AG_FUZZ_CHECK(bvh.depth >= 1 && bvh.depth <= gpu::kBvhWideDepth);
   std::vector<uint8_t> seen(spheres, 0);
   for (uint32_t k : bvh.order) {
     AG_FUZZ_CHECK(k < spheres && !seen[k]);
     seen[k] = 1;
   }
+  std::vector<uint8_t> reached(bvh.nodes.size(), 0);
   std::vector<std::pair<uint32_t, uint32_t>> stack = {{0, 1}};  // node, depth
   size_t in_leaves = 0;
   while (!stack.empty()) {
     auto [node, depth] = stack.back();
     stack.pop_back();
-    AG_FUZZ_CHECK(node < bvh.nodes.size() && depth <= bvh.depth);
-    uint32_t first, count;
-    std::memcpy(&first, &bvh.nodes[node].lo.w, 4);
-    std::memcpy(&count, &bvh.nodes[node].hi.w, 4);
-    if (count > 0) {
-      AG_FUZZ_CHECK(count <= gpu::kBvhLeafSize);
-      AG_FUZZ_CHECK(uint64_t(first) + count <= spheres);
-      in_leaves += count;
-    } else {
-      // An interior node names its first child; the two come after it.
-      AG_FUZZ_CHECK(first > node && uint64_t(first) + 1 < bvh.nodes.size());
-      stack.push_back({first, depth + 1});
-      stack.push_back({first + 1, depth + 1});
+    AG_FUZZ_CHECK(node < bvh.nodes.size() && !reached[node] && depth <= bvh.depth);
+    reached[node] = 1;
+    const gpu::BvhNode& n = bvh.nodes[node];
+    for (int i = 0; i < 4; ++i) {
+      if (empty_slot(n, i)) continue;
+      const uint32_t first = n.child[i] >> 4, count = n.child[i] & 15u;
+      if (count > 0) {
+        AG_FUZZ_CHECK(count <= gpu::kBvhLeafSize);
+        AG_FUZZ_CHECK(uint64_t(first) + count <= spheres);
+        in_leaves += count;
+      } else {
+        AG_FUZZ_CHECK(first > node && first < bvh.nodes.size());  // nodes come after their parent
+        stack.push_back({first, depth + 1});
+      }
     }
   }
   AG_FUZZ_CHECK(in_leaves == spheres);
+  for (uint8_t r : reached) AG_FUZZ_CHECK(r);
 }
 
 void run(const std::string& text) {
