@@ -19,8 +19,12 @@ float intersect_sphere(vec3 origin, vec3 dir, vec3 center, float radius, float t
   float q = -b - (b >= 0.0 ? sqrt(disc) : -sqrt(disc));
   float t0 = c / q;
   float t1 = q;
-  float near_t = min(t0, t1);
-  float far_t = max(t0, t1);
+  // A compare and a select, not min and max: llvmpipe lowers those with IEEE
+  // NaN rules (three instructions on x86 for one), and these are std::min and
+  // std::max of the CPU mirror (engine/scene/bvh.cpp), NaN cases included.
+  bool swap = t1 < t0;
+  float near_t = swap ? t1 : t0;
+  float far_t = swap ? t0 : t1;
   if (near_t > t_min && near_t < t_max) return near_t;
   if (far_t > t_min && far_t < t_max) return far_t;
   return kInfinity;

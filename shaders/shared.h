@@ -105,11 +105,11 @@ AG_CONST kSceneBindingBvh = 27;        // storage buffer of BvhNode, the root fi
 // wide node's interior children lie at least two binary levels below it, so
 // the wide tree is at most kBvhMaxDepth / 2 nodes deep, and the traversal,
 // which pushes at most three children a node, needs a stack of
-// kBvhStackSize (its unconditional writes included: trace.glsl).
+// kBvhStackSize.
 AG_CONST kBvhLeafSize = 4;
 AG_CONST kBvhMaxDepth = 40;
 AG_CONST kBvhWideDepth = kBvhMaxDepth / 2;
-AG_CONST kBvhStackSize = 3 * kBvhWideDepth + 3;
+AG_CONST kBvhStackSize = 3 * kBvhWideDepth;
 
 // Descriptor set 0 of the reprojection-accumulate stage.
 AG_CONST kAcBindingFrame = 0;        // uniform FrameUniforms

@@ -36,14 +36,21 @@ struct Hit {
   uint object;   // sphere i: i + 1, plane j: kChainPlane + j (shared.h kChain*)
 };
 
+// min and max as a compare and a select, std::min and std::max of the CPU
+// mirror (bvh.cpp), NaN cases included: llvmpipe lowers GLSL's min and max
+// with IEEE NaN rules, three instructions each on x86 (min, an unordered
+// compare, a blend), where this is one (minps, maxps).
+vec4 min_sel(vec4 a, vec4 b) { return mix(a, b, lessThan(b, a)); }
+vec4 max_sel(vec4 a, vec4 b) { return mix(a, b, lessThan(a, b)); }
+
 // The entry distances of the ray into a node's four child boxes (slabs), one
 // a component, kInfinity where it misses or enters past t_max.
 vec4 intersect_boxes(BvhNode n, vec3 o, vec3 inv_d, float t_max) {
   vec4 tx0 = (n.lo_x - o.x) * inv_d.x, tx1 = (n.hi_x - o.x) * inv_d.x;
   vec4 ty0 = (n.lo_y - o.y) * inv_d.y, ty1 = (n.hi_y - o.y) * inv_d.y;
   vec4 tz0 = (n.lo_z - o.z) * inv_d.z, tz1 = (n.hi_z - o.z) * inv_d.z;
-  vec4 enter = max(max(min(tx0, tx1), min(ty0, ty1)), max(min(tz0, tz1), vec4(0.0)));
-  vec4 exit = min(min(max(tx0, tx1), max(ty0, ty1)), min(max(tz0, tz1), vec4(t_max)));
+  vec4 enter = max_sel(max_sel(min_sel(tx0, tx1), min_sel(ty0, ty1)), max_sel(min_sel(tz0, tz1), vec4(0.0)));
+  vec4 exit = min_sel(min_sel(max_sel(tx0, tx1), max_sel(ty0, ty1)), min_sel(max_sel(tz0, tz1), vec4(t_max)));
   return mix(vec4(kInfinity), enter, lessThanEqual(enter, exit));
 }
 
@@ -68,8 +75,10 @@ void order_children(inout float ta, inout float tb, inout uint ra, inout uint rb
 // done, and both sides of a branch whenever its lanes disagree, so nested
 // loops (a leaf's spheres, the pops) would keep every lane waiting for the
 // slowest at each level, and a turn of either a leaf or a node would cost
-// both. A push writes its slot whether or not the child is entered and moves
-// the top only when it is: no branch per child. The same closest hits as
+// both. A push is a branch of its own: llvmpipe writes a private array lane
+// by lane, and skips a branch no lane takes, which the pushes of the third
+// and fourth children nearly always are (a ray enters one or two of four
+// sibling boxes; 1.16x against writing every slot). The same closest hits as
 // brute force on the CPU (engine/scene/bvh.cpp, tested) and on the device
 // (the two layouts give the same bytes, tested).
 void closest_sphere_bvh(vec3 o, vec3 d, inout float best_t, inout vec4 best_cr, inout uint best_material,
@@ -114,15 +123,21 @@ void closest_sphere_bvh(vec3 o, vec3 d, inout float best_t, inout vec4 best_cr, 
       order_children(t.x, t.z, r.x, r.z);
       order_children(t.y, t.w, r.y, r.w);
       order_children(t.y, t.z, r.y, r.z);
-      stack[sp] = r.w;
-      stack_t[sp] = t.w;
-      sp += t.w != kInfinity ? 1u : 0u;
-      stack[sp] = r.z;
-      stack_t[sp] = t.z;
-      sp += t.z != kInfinity ? 1u : 0u;
-      stack[sp] = r.y;
-      stack_t[sp] = t.y;
-      sp += t.y != kInfinity ? 1u : 0u;
+      if (t.w != kInfinity) {
+        stack[sp] = r.w;
+        stack_t[sp] = t.w;
+        ++sp;
+      }
+      if (t.z != kInfinity) {
+        stack[sp] = r.z;
+        stack_t[sp] = t.z;
+        ++sp;
+      }
+      if (t.y != kInfinity) {
+        stack[sp] = r.y;
+        stack_t[sp] = t.y;
+        ++sp;
+      }
       ref = r.x;
       t_ref = t.x;  // kInfinity when all miss: the next turn pops
     }
@@ -163,12 +178,9 @@ bool sphere_blocks_bvh(vec3 o, vec3 d, float t_max) {
       bvec4 hit = notEqual(intersect_boxes(n, o, inv_d, t_max), vec4(kInfinity));
       uvec4 r = n.child;
       // Visit the first child entered; push the others entered.
-      stack[sp] = r.w;
-      sp += hit.w ? 1u : 0u;
-      stack[sp] = r.z;
-      sp += hit.z ? 1u : 0u;
-      stack[sp] = r.y;
-      sp += hit.y ? 1u : 0u;
+      if (hit.w) stack[sp++] = r.w;
+      if (hit.z) stack[sp++] = r.z;
+      if (hit.y) stack[sp++] = r.y;
       // When x is not entered, the last push is the next: pop it in place.
       visit = any(hit);
       if (hit.x) {

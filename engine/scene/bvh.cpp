@@ -330,11 +330,11 @@ CpuHit closest_sphere_bvh(const Bvh& bvh, const std::vector<SphereObject>& spher
         }
       };
       order(0, 1), order(2, 3), order(0, 2), order(1, 3), order(1, 2);
-      for (int i = 3; i >= 1; --i) {
-        stack[sp] = r[i];
-        stack_t[sp] = t[i];
-        sp += t[i] != inf ? 1 : 0;
-      }
+      for (int i = 3; i >= 1; --i)
+        if (t[i] != inf) {
+          stack[sp] = r[i];
+          stack_t[sp++] = t[i];
+        }
       ref = r[0];
       t_ref = t[0];  // inf when all miss: the next turn pops
     }
