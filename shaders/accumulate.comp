@@ -23,7 +23,7 @@ layout(constant_id = kSpecAccumChain) const uint kChain = 0;
 layout(constant_id = kSpecAccumColour) const uint kColour = 0;
 layout(constant_id = kSpecAccumExtra) const uint kExtra = 0;
 layout(constant_id = kSpecAccumLargeScene) const uint kLarge = 0;
-const bool kLargeScene = kLarge != 0u;  // the scene in storage buffers (scene_access.glsl)
+const bool kLargeScene = kLarge != 0u;  // the scene in buffers with a BVH (scene_access.glsl)
 bool colour_test(uint bit) { return (kColour & bit) != 0u; }
 bool fast_history() { return (kColour & (kReprojClip | kReprojClamp)) != 0u; }
 

@@ -1,8 +1,12 @@
-// scene_access.glsl: the scene's spheres, materials and lights, wherever they
-// live: in the uniform block `scene` for a small scene, in storage buffers for
-// a large one (kLargeScene, shared.h kFeatureBvh). The includer declares the
-// block and kLargeScene. Ifs, not ?:, so that no load of the unused side is
-// ever emitted; the specialised pipeline keeps one side only.
+// scene_access.glsl: the scene's spheres, materials, lights and BVH nodes,
+// wherever they live: in the uniform block `scene` for a small scene, in
+// buffers read through their device addresses (scene.addresses) for a large
+// one (kLargeScene, shared.h kFeatureBvh). llvmpipe loads from an address as
+// one masked gather across the lanes, where a storage buffer's load at a
+// per-lane offset is a loop over the lanes, each with a branch and a bounds
+// check (1.5x on the cover scene). The includer declares the block and
+// kLargeScene. Ifs, not ?:, so that no load of the unused side is ever
+// emitted; the specialised pipeline keeps one side only.
 
 layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer SphereArray { Sphere v[]; };
 layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer MaterialArray { Material v[]; };

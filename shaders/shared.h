@@ -93,13 +93,6 @@ AG_CONST kMaxPlanes = 16;
 AG_CONST kMaxMaterials = 64;
 AG_CONST kMaxLights = 16;
 
-// A large scene (kFeatureBvh): the bindings every stage that reads the scene
-// (raytrace, extra, accumulate) has, at the same numbers; tiny stand-ins for
-// a small scene, which reads the uniform block instead.
-AG_CONST kSceneBindingSpheres = 24;    // storage buffer of Sphere, in BVH leaf order
-AG_CONST kSceneBindingMaterials = 25;  // storage buffer of Material
-AG_CONST kSceneBindingLights = 26;     // storage buffer of Light
-AG_CONST kSceneBindingBvh = 27;        // storage buffer of BvhNode, the root first
 // The BVH: a 4-wide tree (BvhNode), collapsed from a binary one that is never
 // deeper than kBvhMaxDepth; a leaf holds at most kBvhLeafSize spheres. Every
 // wide node's interior children lie at least two binary levels below it, so
@@ -199,7 +192,7 @@ AG_CONST kExBindingMask = 6;      // r32ui, the mask: the extra samples in bits 
 // Accumulate's binding of the list, and its switch.
 AG_CONST kAcBindingExtraList = 17;   // storage buffer, the extra-sample list (kSpecAccumExtra), appended to
 AG_CONST kSpecAccumExtra = 5;        // 1: append pixels that lost or lack history to the extra-sample list
-AG_CONST kSpecAccumLargeScene = 6;   // 1: the scene in storage buffers (kFeatureBvh), for the chain solve
+AG_CONST kSpecAccumLargeScene = 6;   // 1: the scene in buffers with a BVH (kFeatureBvh), for the chain solve
 
 // Descriptor set 0 of the tonemap stage.
 AG_CONST kTmBindingFrame = 0;     // uniform FrameUniforms
@@ -243,8 +236,8 @@ AG_CONST kFeatureChain = 1024u;
 // A measurement switch: raytrace counts the rays it casts (kRtBindingRayCount),
 // for segments per second against the FMA ceiling. Never in a timed frame.
 AG_CONST kFeatureCountRays = 2048u;
-// The scene's layout, not a feature: spheres, materials and lights in storage
-// buffers (kSceneBinding*) and the spheres in a BVH, for scenes past the
+// The scene's layout, not a feature: spheres, materials and lights in buffers
+// read through their addresses (SceneAddresses) and the spheres in a BVH, for scenes past the
 // uniform block's maxima or past the measured switch point (RenderSettings::bvh).
 AG_CONST kFeatureBvh = 4096u;
 

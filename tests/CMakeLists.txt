@@ -23,7 +23,7 @@ afterglow_test(test_light_sampling)
 gtest_discover_tests(test_render_analytic TEST_PREFIX "validation." DISCOVERY_TIMEOUT 60
   PROPERTIES TIMEOUT 300 ENVIRONMENT "AFTERGLOW_TEST_VALIDATION=1")
 afterglow_test(test_bvh)
-# The BVH's storage buffers and their descriptors under synchronization validation.
+# The BVH's buffers, read through their device addresses, under synchronization validation.
 gtest_discover_tests(test_bvh TEST_PREFIX "validation." TEST_FILTER "Bvh.BothLayouts*:Bvh.CoverSceneRenders" DISCOVERY_TIMEOUT 60
   PROPERTIES TIMEOUT 300 ENVIRONMENT "AFTERGLOW_TEST_VALIDATION=1")
 afterglow_test(test_scene_loader)

@@ -28,7 +28,7 @@ void add_render_flags(CLI::App* cmd, RenderFlags& f) {
   cmd->add_flag("--generic", f.generic, "use the all-features raytrace pipeline instead of the scene's specialisation");
   cmd->add_option("--scene-layout", f.scene_layout,
                   "auto: by the scene's size (default); block: the scene in one uniform block, every sphere tested "
-                  "(at most 128 spheres, 64 materials, 16 lights); bvh: storage buffers and a BVH");
+                  "(at most 128 spheres, 64 materials, 16 lights); bvh: buffers and a BVH");
   cmd->add_option("--light-sampling", f.light_sampling,
                   "on: next-event estimation with multiple importance sampling (default); off: the paper's tracer");
   cmd->add_option("--reproject", f.reproject,

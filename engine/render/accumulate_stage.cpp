@@ -22,7 +22,6 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, const Accumulate
       image, image,                       // short history in, out
       VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kAcBindingExtraList
   };
-  add_scene_bindings(bindings);
   for (uint32_t v = 0; v < 3; ++v) {
     if (v == kAccumWithDebug && !in.debug) break;
     const uint32_t mask = v >= kAccumWithMask ? 1u : 0u, dbg = v == kAccumWithDebug ? 1u : 0u;
@@ -72,7 +71,6 @@ void write_accumulate_sets(const vk::Context& ctx, AccumulateStage& st, VkDescri
           {gpu::kAcBindingFastOut, image, VK_NULL_HANDLE, h.fast[1 - parity].view},
           {gpu::kAcBindingExtraList, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, in.extra_list->buffer},
       };
-      add_scene_writes(writes, *in.scene);
       vk::write_descriptors(ctx, st.sets[slot * 2 + parity], writes);
     }
 }

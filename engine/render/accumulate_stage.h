@@ -28,7 +28,7 @@ struct AccumulateVariant {
   bool chain = false;         // the specular chains (shared.h kChain*)
   uint32_t colour_tests = 0;  // shared.h kReprojClip | kReprojClamp | kReprojNeighbourhood
   bool extra = false;         // the reproject pipeline appends to the extra-sample list
-  bool large_scene = false;   // the scene in storage buffers with a BVH
+  bool large_scene = false;   // the scene in buffers read through their addresses, with a BVH
 };
 
 struct AccumulateInputs {

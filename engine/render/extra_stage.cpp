@@ -17,7 +17,6 @@ std::vector<VkDescriptorType> extra_bindings() {
       VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kRtBindingRayCount
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kExBindingMask
   };
-  add_scene_bindings(bindings);
   return bindings;
 }
 
@@ -47,7 +46,6 @@ void write_extra_sets(const vk::Context& ctx, ExtraStage& st, VkDescriptorPool p
           {gpu::kRtBindingRayCount, buffer, raytrace.ray_count.buffer},
           {gpu::kExBindingMask, image, VK_NULL_HANDLE, mask.view},
       };
-      add_scene_writes(writes, raytrace.scene);
       vk::write_descriptors(ctx, st.sets[slot * 2 + parity], writes);
     }
 }

@@ -53,7 +53,6 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kRtBindingChain
       VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kRtBindingRayCount
   };
-  add_scene_bindings(bindings);
   // Equal passes: the largest divisor of spp within the loop budget. A ray
   // through the BVH loops over the nodes it visits (at most about eight a
   // level of the 4-wide tree, the pops included) and a leaf's spheres, for
@@ -108,7 +107,6 @@ void write_raytrace_sets(const vk::Context& ctx, RaytraceStage& st, VkDescriptor
         {gpu::kRtBindingChain, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, chain.view},
         {gpu::kRtBindingRayCount, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, st.ray_count.buffer},
     };
-    add_scene_writes(writes, st.scene);
     vk::write_descriptors(ctx, st.sets[i], writes);
   }
 }

@@ -43,9 +43,10 @@ std::vector<gpu::Light> lights_of(const Scene& scene) {
   return lights;
 }
 
+// A large scene's array, which the shaders read through its device address.
 template <typename T>
 vk::Buffer upload(const vk::Context& ctx, const std::vector<T>& data, uint64_t& bytes, const char* what) {
-  // At least one element: a small scene binds these as stand-ins.
+  // At least one element: a scene without lights still has an address to give.
   const VkDeviceSize size = std::max<VkDeviceSize>(sizeof(T), data.size() * sizeof(T));
   vk::Buffer b = vk::create_host_buffer(
       ctx, size, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_SHADER_DEVICE_ADDRESS_BIT, what);
@@ -105,10 +106,6 @@ void fill_scene_buffers(const vk::Context& ctx, const Scene& scene, SceneLayout 
     }
     for (size_t i = 0; i < scene.materials.size(); ++i) block->materials[i] = to_gpu(scene.materials[i]);
     for (size_t i = 0; i < lights.size(); ++i) block->lights[i] = lights[i];
-    b.spheres = upload(ctx, std::vector<gpu::Sphere>{}, b.bytes, "the scene's spheres");
-    b.materials = upload(ctx, std::vector<gpu::Material>{}, b.bytes, "the scene's materials");
-    b.lights = upload(ctx, std::vector<gpu::Light>{}, b.bytes, "the scene's lights");
-    b.bvh = upload(ctx, std::vector<gpu::BvhNode>{}, b.bytes, "the BVH");
     return;
   }
   // The spheres in the BVH's leaf order: a chain vertex names sphere k + 1 of
@@ -148,21 +145,6 @@ SceneBuffers create_scene_buffers(const vk::Context& ctx, const Scene& scene, Sc
 
 void destroy(const vk::Context& ctx, SceneBuffers& b) {
   for (vk::Buffer* x : {&b.block, &b.spheres, &b.materials, &b.lights, &b.bvh}) vk::destroy(ctx, *x);
-}
-
-void add_scene_bindings(std::vector<VkDescriptorType>& bindings) {
-  if (bindings.size() > gpu::kSceneBindingSpheres) throw VulkanError("add_scene_bindings: the stage's bindings overlap");
-  bindings.resize(gpu::kSceneBindingSpheres, vk::kNoBinding);
-  for (uint32_t i = gpu::kSceneBindingSpheres; i <= gpu::kSceneBindingBvh; ++i)
-    bindings.push_back(VK_DESCRIPTOR_TYPE_STORAGE_BUFFER);
-}
-
-void add_scene_writes(std::vector<vk::DescriptorWrite>& writes, const SceneBuffers& b) {
-  const auto t = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-  writes.push_back({gpu::kSceneBindingSpheres, t, b.spheres.buffer});
-  writes.push_back({gpu::kSceneBindingMaterials, t, b.materials.buffer});
-  writes.push_back({gpu::kSceneBindingLights, t, b.lights.buffer});
-  writes.push_back({gpu::kSceneBindingBvh, t, b.bvh.buffer});
 }
 
 }  // namespace ag

@@ -2,8 +2,10 @@
 // uniform block (shared.h SceneUniforms): llvmpipe reads a uniform at a
 // uniform offset once for all lanes, and the raytrace loops unroll over its
 // counts. A large one (shared.h kFeatureBvh) keeps its spheres, materials and
-// lights in storage buffers and its spheres in a BVH (scene/bvh.h); its
-// planes, few and unbounded, stay in the block and are tested apart.
+// lights in buffers and its spheres in a BVH (scene/bvh.h), which the shaders
+// read through the buffers' device addresses, given in the block
+// (SceneAddresses); its planes, few and unbounded, stay in the block and are
+// tested apart.
 #pragma once
 
 #include <vulkan/vulkan.h>
@@ -20,7 +22,7 @@ namespace ag {
 
 struct SceneBuffers {
   vk::Buffer block;                            // SceneUniforms
-  vk::Buffer spheres, materials, lights, bvh;  // a large scene's; 1-element stand-ins for a small one
+  vk::Buffer spheres, materials, lights, bvh;  // a large scene's; none for a small one
   bool large = false;
   uint32_t light_count = 0;
   uint32_t bvh_nodes = 0, bvh_depth = 0;
@@ -38,10 +40,5 @@ bool uses_bvh(const Scene& scene, SceneLayout layout);
 
 SceneBuffers create_scene_buffers(const vk::Context& ctx, const Scene& scene, SceneLayout layout);
 void destroy(const vk::Context& ctx, SceneBuffers& b);
-
-// The storage-buffer bindings of every stage that reads the scene (shared.h
-// kSceneBinding*), appended after a gap; and their writes.
-void add_scene_bindings(std::vector<VkDescriptorType>& bindings);
-void add_scene_writes(std::vector<vk::DescriptorWrite>& writes, const SceneBuffers& b);
 
 }  // namespace ag

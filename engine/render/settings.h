@@ -7,7 +7,7 @@
 namespace ag {
 
 // How the scene reaches the shaders (render/scene_buffers.h): auto by its size,
-// the uniform block (small scenes only), or storage buffers and a BVH.
+// the uniform block (small scenes only), or buffers read through their device addresses and a BVH.
 enum class SceneLayout : uint32_t { kAuto = 0, kBlock = 1, kBvh = 2 };
 
 struct RenderSettings {

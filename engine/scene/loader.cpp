@@ -319,7 +319,7 @@ Scene parse_scene(const std::string& text, const std::string& path) {
 
 void check_scene_counts(const std::string& path, size_t spheres, size_t planes, size_t materials, size_t lights) {
   Reader r{path};
-  // A small scene lives in one uniform block, a large one in storage buffers
+  // A small scene lives in one uniform block, a large one in buffers
   // with a BVH (render/scene_buffers.h); planes are always in the block.
   if (spheres > kMaxSceneSpheres)
     r.fail("objects", std::to_string(spheres) + " spheres would need about " + gib(double(spheres) * kBytesPerSphere) +
