@@ -31,7 +31,7 @@ struct SceneBuffers {
 };
 
 // Spheres from which auto takes the BVH (docs/performance.md, "Scenes of any size").
-inline constexpr uint32_t kBvhSwitchSpheres = 16;
+inline constexpr uint32_t kBvhSwitchSpheres = 13;
 
 // Whether the scene takes the large layout: it does not fit the block, or
 // layout says so, or (auto) it has at least kBvhSwitchSpheres spheres.
