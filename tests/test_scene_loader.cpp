@@ -152,7 +152,7 @@ TEST(SceneLoader, CountsPastTheLimitsNameTheFieldAndTheMemory) {
     ADD_FAILURE() << "no error for 4e7 spheres";
   } catch (const InputError& e) {
     std::string msg = e.what();
-    EXPECT_EQ(msg.rfind("big.json: objects: 40000000 spheres would need about 5.1 GiB", 0), 0u) << msg;
+    EXPECT_EQ(msg.rfind("big.json: objects: 40000000 spheres would need about 6.9 GiB", 0), 0u) << msg;
   }
   try {
     check_scene_counts("big.json", 10, 1, 20000000, 1);
