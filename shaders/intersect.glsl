@@ -22,9 +22,8 @@ float intersect_sphere(vec3 origin, vec3 dir, vec3 center, float radius, float t
   // A compare and a select, not min and max: llvmpipe lowers those with IEEE
   // NaN rules (three instructions on x86 for one), and these are std::min and
   // std::max of the CPU mirror (engine/scene/bvh.cpp), NaN cases included.
-  bool swap = t1 < t0;
-  float near_t = swap ? t1 : t0;
-  float far_t = swap ? t0 : t1;
+  float near_t = t1 < t0 ? t1 : t0;
+  float far_t = t0 < t1 ? t1 : t0;
   if (near_t > t_min && near_t < t_max) return near_t;
   if (far_t > t_min && far_t < t_max) return far_t;
   return kInfinity;

@@ -7,6 +7,7 @@
 #define AFTERGLOW_SHARED_H
 
 #ifdef __cplusplus
+#include <cstddef>
 #include <cstdint>
 #include <glm/glm.hpp>
 namespace ag::gpu {
@@ -359,6 +360,8 @@ static_assert(sizeof(RaytracePass) == 16);
 static_assert(sizeof(ExtraListHeader) == 32);
 static_assert(sizeof(Sphere) == 32);
 static_assert(sizeof(BvhNode) == 112);
+static_assert(sizeof(SceneAddresses) == 32);
+static_assert(offsetof(SceneUniforms, addresses) % 16 == 0);  // std140: a struct starts on 16 bytes
 static_assert(sizeof(Plane) == 32);
 static_assert(sizeof(Material) == 96);
 static_assert(sizeof(FrameUniforms) == 128 + 16 * 16);

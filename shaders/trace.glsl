@@ -194,9 +194,12 @@ bool sphere_blocks_bvh(vec3 o, vec3 d, float t_max) {
   return false;
 }
 
-// Nearest hit along the ray; false for the sky. The winning object's data is
-// carried out of the loop in registers: reading it afterwards by the (per-lane
-// different) index would make llvmpipe gather it lane by lane.
+// Nearest hit along the ray; false for the sky. The winning object's geometry
+// is carried out of the loop in registers (and a small scene's material too):
+// from the uniform block, reading it afterwards by the (per-lane different)
+// index would make llvmpipe gather it lane by lane. A large scene's material
+// is one gather from its address after the traversal (closest_sphere_bvh),
+// cheaper than a masked one at every closer hit.
 bool closest_hit(vec3 o, vec3 d, out Hit h) {
   h.t = kInfinity;
   vec4 best_cr = vec4(0.0);

@@ -23,7 +23,8 @@ afterglow_test(test_light_sampling)
 gtest_discover_tests(test_render_analytic TEST_PREFIX "validation." DISCOVERY_TIMEOUT 60
   PROPERTIES TIMEOUT 300 ENVIRONMENT "AFTERGLOW_TEST_VALIDATION=1")
 afterglow_test(test_bvh)
-# The BVH's buffers, read through their device addresses, under synchronization validation.
+# The BVH layout (its buffers' addresses, the block that gives them) under the validation layer.
+# Synchronization validation does not follow accesses through device addresses.
 gtest_discover_tests(test_bvh TEST_PREFIX "validation." TEST_FILTER "Bvh.BothLayouts*:Bvh.CoverSceneRenders" DISCOVERY_TIMEOUT 60
   PROPERTIES TIMEOUT 300 ENVIRONMENT "AFTERGLOW_TEST_VALIDATION=1")
 afterglow_test(test_scene_loader)

@@ -34,12 +34,23 @@ glm::vec3 random_direction(std::mt19937& rng) {
   }
 }
 
+// The wide tree is at most half as deep as the binary one (every interior
+// child at least two binary levels down), so within the traversal's stack.
+void expect_half_depth(const Bvh& bvh, const char* what) {
+  EXPECT_LE(bvh.binary_depth, gpu::kBvhMaxDepth) << what;
+  EXPECT_LE(bvh.depth, std::max(1u, bvh.binary_depth / 2)) << what;
+}
+
 // Every ray's closest hit through the BVH is brute force's: the same sphere
-// at the same distance (the same intersection code), or both miss.
+// at the same distance (the same intersection code), or both miss; and the
+// shadow rays' any-hit traversal finds a sphere exactly when brute force
+// does. Every third ray ends at a finite t_max.
 void expect_same_hits(const std::vector<SphereObject>& spheres, std::mt19937& rng, int rays, float origin_extent,
                       const char* what) {
   Bvh bvh = build_bvh(spheres);
-  EXPECT_LE(bvh.depth, gpu::kBvhWideDepth) << what;
+  expect_half_depth(bvh, what);
+  std::uniform_real_distribution<float> reach(0.0f, 3.0f * origin_extent);
+  int blocked_mismatches = 0;
   std::uniform_real_distribution<float> pos(-origin_extent, origin_extent);
   int hits = 0, mismatches = 0;
   std::uniform_int_distribution<size_t> pick(0, spheres.size() - 1);
@@ -51,9 +62,12 @@ void expect_same_hits(const std::vector<SphereObject>& spheres, std::mt19937& rn
       glm::vec3 to = s.center + random_direction(rng) * s.radius * float(i % 4 == 1 ? 0.99 : 0.0) - o;
       if (glm::dot(to, to) > 0.0f) d = glm::normalize(to);
     }
-    CpuHit a = closest_sphere_brute(spheres, o, d, INFINITY);
-    CpuHit b = closest_sphere_bvh(bvh, spheres, o, d, INFINITY);
+    const float t_max = i % 3 == 2 ? reach(rng) : INFINITY;
+    CpuHit a = closest_sphere_brute(spheres, o, d, t_max);
+    CpuHit b = closest_sphere_bvh(bvh, spheres, o, d, t_max);
     hits += a.sphere >= 0;
+    if (any_sphere_bvh(bvh, spheres, o, d, t_max) != (a.sphere >= 0) && ++blocked_mismatches <= 5)
+      ADD_FAILURE() << what << ": ray " << i << ": brute " << a.sphere << ", any-hit traversal disagrees";
     if (a.sphere != b.sphere || a.t != b.t) {
       // Two spheres at exactly the same distance may come in either order.
       if (a.sphere >= 0 && b.sphere >= 0 && a.t == b.t) continue;
@@ -63,6 +77,7 @@ void expect_same_hits(const std::vector<SphereObject>& spheres, std::mt19937& rn
     }
   }
   EXPECT_EQ(mismatches, 0) << what;
+  EXPECT_EQ(blocked_mismatches, 0) << what;
   EXPECT_GT(hits, rays / 20) << what << ": the rays must hit something for the test to mean anything";
 }
 
@@ -81,14 +96,15 @@ TEST(Bvh, DegenerateScenesStayWithinTheStack) {
   // Every sphere at one centre: no SAH split exists; median splits keep it balanced.
   std::vector<SphereObject> same(100000, SphereObject{glm::vec3(1, 2, 3), 0.5f, 0});
   Bvh a = build_bvh(same);
-  EXPECT_LE(a.depth, gpu::kBvhWideDepth);
+  expect_half_depth(a, "one centre");
   // Spheres on a line with geometrically growing gaps: the SAH alone would
   // peel one sphere a level.
   std::vector<SphereObject> line;
-  for (int i = 0; i < 2000; ++i) line.push_back({glm::vec3(std::pow(1.01f, float(i)), 0, 0), 0.001f, 0});
+  for (int i = 0; i < 20000; ++i) line.push_back({glm::vec3(std::pow(1.003f, float(i)), 0, 0), 0.001f, 0});
   Bvh b = build_bvh(line);
-  EXPECT_LE(b.depth, gpu::kBvhWideDepth);
-  expect_same_hits(line, rng, 20000, 3.0f, "a line of growing gaps");
+  expect_half_depth(b, "a line of growing gaps");
+  EXPECT_GE(b.binary_depth, 30u) << "the line is meant to reach near the binary depth limit";
+  expect_same_hits(line, rng, 4000, 3.0f, "a line of growing gaps");
   // One sphere, and none.
   Bvh one = build_bvh({SphereObject{glm::vec3(0), 1.0f, 0}});
   EXPECT_EQ(one.nodes.size(), 1u);

@@ -152,7 +152,7 @@ TEST(SceneLoader, CountsPastTheLimitsNameTheFieldAndTheMemory) {
     ADD_FAILURE() << "no error for 4e7 spheres";
   } catch (const InputError& e) {
     std::string msg = e.what();
-    EXPECT_EQ(msg.rfind("big.json: objects: 40000000 spheres would need about 6.9 GiB", 0), 0u) << msg;
+    EXPECT_EQ(msg.rfind("big.json: objects: 40000000 spheres would need about 7.2 GiB", 0), 0u) << msg;
   }
   try {
     check_scene_counts("big.json", 10, 1, 20000000, 1);
@@ -231,7 +231,8 @@ TEST(SceneLoader, BvhOfCentresAtTheEdgeOfFloat) {
                                  "\"objects\": [" + objects + "]"),
                         "edge.json");
   Bvh bvh = build_bvh(s.spheres);
-  EXPECT_LE(bvh.depth, gpu::kBvhWideDepth);
+  EXPECT_LE(bvh.binary_depth, gpu::kBvhMaxDepth);
+  EXPECT_LE(bvh.depth, std::max(1u, bvh.binary_depth / 2));
   std::vector<uint32_t> order = bvh.order;
   std::sort(order.begin(), order.end());
   for (uint32_t i = 0; i < order.size(); ++i) EXPECT_EQ(order[i], i);

@@ -92,7 +92,7 @@ void Renderer::create() {
 
   // Sized for every stage's sets in every slot and parity, with room: a slot
   // has 8 sets (raytrace 1, accumulate 2, extra 2, tonemap 3) holding 13
-  // uniform buffers, 45 storage images and 21 storage buffers (a large
+  // uniform buffers, 45 storage images and 13 storage buffers (a large
   // scene's buffers are read through their addresses, with no descriptor).
   VkDescriptorPoolSize sizes[] = {
       {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 16 * kFrameSlots},

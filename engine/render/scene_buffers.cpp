@@ -47,6 +47,9 @@ std::vector<gpu::Light> lights_of(const Scene& scene) {
 template <typename T>
 vk::Buffer upload(const vk::Context& ctx, const std::vector<T>& data, uint64_t& bytes, const char* what) {
   // At least one element: a scene without lights still has an address to give.
+  // Storage-buffer usage too, though no descriptor names it: the memory is then
+  // aligned to minStorageBufferOffsetAlignment, as buffer_reference_align = 16
+  // (scene_access.glsl) assumes.
   const VkDeviceSize size = std::max<VkDeviceSize>(sizeof(T), data.size() * sizeof(T));
   vk::Buffer b = vk::create_host_buffer(
       ctx, size, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_SHADER_DEVICE_ADDRESS_BIT, what);

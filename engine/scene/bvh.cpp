@@ -138,7 +138,7 @@ struct Builder {
 struct Collapser {
   const std::vector<BinNode>& bin;
   std::vector<gpu::BvhNode>& wide;
-  std::vector<uint32_t>& bin_depth;  // of each binary node, root 1
+  const std::vector<uint32_t>& bin_depth;  // of each binary node, root 1
   uint32_t max_depth = 0;
 
   static void set_slot(gpu::BvhNode& w, int i, const Box& b, uint32_t ref) {
@@ -243,7 +243,7 @@ Bvh build_bvh(const std::vector<SphereObject>& spheres) {
     Box none;
     none.lo = none.hi = glm::vec3(inf);
     for (int i = 0; i < 4; ++i) Collapser::set_slot(bvh.nodes[0], i, none, 0);
-    bvh.depth = 1;
+    bvh.depth = bvh.binary_depth = 1;
     return bvh;
   }
   std::vector<BinNode> bin;
@@ -254,10 +254,11 @@ Bvh build_bvh(const std::vector<SphereObject>& spheres) {
   std::vector<uint32_t> bin_depth(bin.size(), 1);
   for (uint32_t i = 0; i < bin.size(); ++i)
     if (bin[i].count == 0) bin_depth[bin[i].first] = bin_depth[bin[i].first + 1] = bin_depth[i] + 1;
-  bvh.nodes.reserve(bin.size() / 2 + 1);
   Collapser c{bin, bvh.nodes, bin_depth};
   c.collapse(0, 0, 1);
+  bvh.nodes.shrink_to_fit();  // grown by doubling: up to twice what the upload needs
   bvh.depth = c.max_depth;
+  bvh.binary_depth = b.max_depth;
   if (bvh.depth > gpu::kBvhWideDepth) throw std::logic_error("build_bvh: the wide tree is deeper than the stack allows");
   bvh.build_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return bvh;
@@ -341,6 +342,48 @@ CpuHit closest_sphere_bvh(const Bvh& bvh, const std::vector<SphereObject>& spher
   }
   if (h.sphere < 0) h.t = 0;
   return h;
+}
+
+bool any_sphere_bvh(const Bvh& bvh, const std::vector<SphereObject>& spheres, glm::vec3 o, glm::vec3 d, float t_max) {
+  // trace.glsl's sphere_blocks_bvh: closest_sphere_bvh's turn without the
+  // ordering; a node pushes the children it enters but the first, and when
+  // it enters no first child, the last push is the next node, popped in place.
+  const glm::vec3 inv_d = 1.0f / d;
+  const float inf = std::numeric_limits<float>::infinity();
+  uint32_t stack[gpu::kBvhStackSize];
+  uint32_t sp = 0;
+  uint32_t ref = 0;
+  bool visit = true;
+  for (;;) {
+    uint32_t first = ref >> 4, count = ref & 15u;
+    if (visit && count > 0) {
+      for (uint32_t k = first; k < first + count; ++k) {
+        const SphereObject& s = spheres[bvh.order[k]];
+        if (intersect_sphere(o, d, s.center, s.radius, 0.0f, t_max) != inf) return true;
+      }
+      visit = false;
+    }
+    if (!visit) {
+      if (sp == 0) break;
+      ref = stack[--sp];
+      first = ref >> 4;
+      count = ref & 15u;
+      visit = true;
+    }
+    if (count == 0) {
+      const gpu::BvhNode& n = bvh.nodes[first];
+      bool hit[4];
+      for (int i = 0; i < 4; ++i) hit[i] = intersect_box(n, i, o, inv_d, t_max) != inf;
+      for (int i = 3; i >= 1; --i)
+        if (hit[i]) stack[sp++] = n.child[i];
+      visit = hit[0] || hit[1] || hit[2] || hit[3];
+      if (hit[0])
+        ref = n.child[0];
+      else if (visit)
+        ref = stack[--sp];
+    }
+  }
+  return false;
 }
 
 }  // namespace ag

@@ -19,6 +19,7 @@ struct Bvh {
   std::vector<gpu::BvhNode> nodes;  // nodes[0] is the root
   std::vector<uint32_t> order;      // the sphere at leaf slot k is scene.spheres[order[k]]
   uint32_t depth = 0;               // the longest root-to-leaf path, in wide nodes
+  uint32_t binary_depth = 0;        // of the binary tree it was collapsed from, in its nodes
   double build_ms = 0;
 };
 
@@ -37,5 +38,8 @@ struct CpuHit {
 CpuHit closest_sphere_brute(const std::vector<SphereObject>& spheres, glm::vec3 o, glm::vec3 d, float t_max);
 CpuHit closest_sphere_bvh(const Bvh& bvh, const std::vector<SphereObject>& spheres, glm::vec3 o, glm::vec3 d,
                           float t_max);
+// Whether any sphere lies along the ray in (0, t_max): the shadow rays'
+// traversal (trace.glsl sphere_blocks_bvh), step for step.
+bool any_sphere_bvh(const Bvh& bvh, const std::vector<SphereObject>& spheres, glm::vec3 o, glm::vec3 d, float t_max);
 
 }  // namespace ag

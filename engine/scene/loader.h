@@ -11,13 +11,13 @@
 namespace ag {
 
 // What a scene may hold. A sphere costs about kBytesPerSphere in all: 32 on
-// the device and its share of the 4-wide BVH's nodes there (about 0.4 a
+// the device and its share of the 4-wide BVH's nodes there (0.4 to 0.5 a
 // sphere, 112 bytes each), and on the host the build's binary nodes (at most
 // two a sphere, 32 each), boxes, centres and order.
 inline constexpr size_t kMaxSceneSpheres = size_t(1) << 25;
 inline constexpr size_t kMaxSceneMaterials = size_t(1) << 24;
 inline constexpr size_t kMaxSceneLights = 256;
-inline constexpr double kBytesPerSphere = 32 + 48 + 64 + 40;
+inline constexpr double kBytesPerSphere = 32 + 56 + 64 + 40;
 
 Scene load_scene(const std::string& path);
 // The limits above, as the loader applies them after reading: an InputError

@@ -5,7 +5,7 @@
 // what scene.h promises, since the renderer never validates again.
 #include <algorithm>
 #include <cstdint>
-#include <cstring>
+#include <cmath>
 #include <limits>
 #include <vector>
 
