@@ -34,6 +34,7 @@ constexpr int kBins = 16;
 struct BinNode {
   Box box;
   uint32_t first = 0, count = 0;
+  uint32_t depth = 1;  // the root's is 1
 };
 
 struct Builder {
@@ -43,11 +44,10 @@ struct Builder {
   std::vector<BinNode>& nodes;
   uint32_t max_depth = 0;
 
-  void set(uint32_t node, const Box& b, uint32_t first, uint32_t count) { nodes[node] = {b, first, count}; }
-
   // Fills nodes[node] with the subtree over order[begin, end).
   void build(uint32_t node, uint32_t begin, uint32_t end, uint32_t depth) {
     max_depth = std::max(max_depth, depth);
+    auto set = [&](const Box& b, uint32_t first, uint32_t count) { nodes[node] = {b, first, count, depth}; };
     const uint32_t n = end - begin;
     Box box, cbox;
     for (uint32_t i = begin; i < end; ++i) {
@@ -55,7 +55,7 @@ struct Builder {
       cbox.grow(centroids[order[i]]);
     }
     if (n <= 1) {
-      set(node, box, begin, n);
+      set(box, begin, n);
       return;
     }
     glm::vec3 extent = cbox.hi - cbox.lo;
@@ -104,7 +104,7 @@ struct Builder {
       // Relative to the node's area: a traversal step costs about one sphere test.
       const float leaf_cost = float(n), split_cost = 1.0f + best / std::max(box.area(), 1e-30f);
       if (n <= gpu::kBvhLeafSize && (best_split < 0 || leaf_cost <= split_cost)) {
-        set(node, box, begin, n);
+        set(box, begin, n);
         return;
       }
       if (best_split >= 0) {
@@ -113,7 +113,7 @@ struct Builder {
         mid = uint32_t(it - order.begin());
       }
     } else if (n <= gpu::kBvhLeafSize) {
-      set(node, box, begin, n);
+      set(box, begin, n);
       return;
     }
     if (mid == begin || mid == end || extent[axis] <= 0.0f || near_limit) {
@@ -124,7 +124,7 @@ struct Builder {
     }
     const uint32_t child = uint32_t(nodes.size());
     nodes.resize(nodes.size() + 2);
-    set(node, box, child, 0);
+    set(box, child, 0);
     build(child, begin, mid, depth + 1);
     build(child + 1, mid, end, depth + 1);
   }
@@ -138,7 +138,6 @@ struct Builder {
 struct Collapser {
   const std::vector<BinNode>& bin;
   std::vector<gpu::BvhNode>& wide;
-  const std::vector<uint32_t>& bin_depth;  // of each binary node, root 1
   uint32_t max_depth = 0;
 
   static void set_slot(gpu::BvhNode& w, int i, const Box& b, uint32_t ref) {
@@ -146,50 +145,51 @@ struct Collapser {
     w.hi_x[i] = b.hi.x, w.hi_y[i] = b.hi.y, w.hi_z[i] = b.hi.z;
     w.child[i] = ref;
   }
+  // A slot with no child: a box no ray enters (shared.h BvhNode).
+  static void set_empty(gpu::BvhNode& w, int i) {
+    Box none;
+    none.lo = none.hi = glm::vec3(std::numeric_limits<float>::infinity());
+    set_slot(w, i, none, 0);
+  }
 
   // Fills wide[w] with the children of binary interior node b (or with b itself, a leaf root).
   void collapse(uint32_t w, uint32_t b, uint32_t depth) {
     max_depth = std::max(max_depth, depth);
-    std::vector<uint32_t> kids;
+    std::array<uint32_t, 4> kids;
+    int n = 0;
     if (bin[b].count > 0) {
-      kids = {b};
+      kids[n++] = b;
     } else {
-      kids = {bin[b].first, bin[b].first + 1};
+      kids[n++] = bin[b].first;
+      kids[n++] = bin[b].first + 1;
     }
-    while (kids.size() < 4) {
+    while (n < 4) {
       int open = -1;
-      for (int i = 0; i < int(kids.size()); ++i) {
-        const BinNode& k = bin[kids[i]];
-        if (k.count > 0) continue;
-        if (open < 0 || bin_depth[kids[i]] < bin_depth[kids[open]] ||
-            (bin_depth[kids[i]] == bin_depth[kids[open]] && k.box.area() > bin[kids[open]].box.area()))
+      for (int i = 0; i < n; ++i) {
+        const BinNode &k = bin[kids[i]], *o = open < 0 ? nullptr : &bin[kids[open]];
+        if (k.count == 0 && (!o || k.depth < o->depth || (k.depth == o->depth && k.box.area() > o->box.area())))
           open = i;
       }
       if (open < 0) break;
       const uint32_t c = kids[open];
       kids[open] = bin[c].first;
-      kids.push_back(bin[c].first + 1);
+      kids[n++] = bin[c].first + 1;
     }
-    const float inf = std::numeric_limits<float>::infinity();
-    Box none;
-    none.lo = none.hi = glm::vec3(inf);
-    std::vector<std::pair<uint32_t, uint32_t>> interior;  // (wide slot index, binary node)
+    std::array<uint32_t, 4> interior;  // the binary nodes behind the slots that are wide nodes
+    const uint32_t first_child = uint32_t(wide.size());
+    int interiors = 0;
     for (int i = 0; i < 4; ++i) {
-      if (i >= int(kids.size())) {
-        set_slot(wide[w], i, none, 0);
-        continue;
-      }
-      const BinNode& k = bin[kids[i]];
-      if (k.count > 0) {
+      if (i >= n) {
+        set_empty(wide[w], i);
+      } else if (const BinNode& k = bin[kids[i]]; k.count > 0) {
         set_slot(wide[w], i, k.box, (k.first << 4) | k.count);
       } else {
-        const uint32_t child = uint32_t(wide.size());
-        wide.emplace_back();
-        set_slot(wide[w], i, k.box, child << 4);
-        interior.emplace_back(child, kids[i]);
+        set_slot(wide[w], i, k.box, (first_child + interiors) << 4);
+        interior[interiors++] = kids[i];
       }
     }
-    for (auto [child, node] : interior) collapse(child, node, depth + 1);
+    wide.resize(wide.size() + interiors);  // after the writes to wide[w]: resize may move it
+    for (int i = 0; i < interiors; ++i) collapse(first_child + i, interior[i], depth + 1);
   }
 };
 
@@ -237,12 +237,8 @@ Bvh build_bvh(const std::vector<SphereObject>& spheres) {
   for (uint32_t i = 0; i < bvh.order.size(); ++i) bvh.order[i] = i;
   bvh.nodes.resize(1);
   if (spheres.empty()) {
-    // No sphere (a scene of planes with --scene-layout bvh): a root with no
-    // child, four boxes no ray enters.
-    const float inf = std::numeric_limits<float>::infinity();
-    Box none;
-    none.lo = none.hi = glm::vec3(inf);
-    for (int i = 0; i < 4; ++i) Collapser::set_slot(bvh.nodes[0], i, none, 0);
+    // No sphere (a scene of planes with --scene-layout bvh): a root with no child.
+    for (int i = 0; i < 4; ++i) Collapser::set_empty(bvh.nodes[0], i);
     bvh.depth = bvh.binary_depth = 1;
     return bvh;
   }
@@ -251,10 +247,7 @@ Bvh build_bvh(const std::vector<SphereObject>& spheres) {
   bin.resize(1);
   Builder b{boxes, centroids, bvh.order, bin};
   b.build(0, 0, uint32_t(spheres.size()), 1);
-  std::vector<uint32_t> bin_depth(bin.size(), 1);
-  for (uint32_t i = 0; i < bin.size(); ++i)
-    if (bin[i].count == 0) bin_depth[bin[i].first] = bin_depth[bin[i].first + 1] = bin_depth[i] + 1;
-  Collapser c{bin, bvh.nodes, bin_depth};
+  Collapser c{bin, bvh.nodes};
   c.collapse(0, 0, 1);
   bvh.nodes.shrink_to_fit();  // grown by doubling: up to twice what the upload needs
   bvh.depth = c.max_depth;
