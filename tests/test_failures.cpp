@@ -74,13 +74,20 @@ TEST_F(Cli, OutOfHostMemoryNamesTheBufferAndExits75) {
   EXPECT_EQ(r.code, 75) << r.err;
   EXPECT_TRUE(contains(r.err, "out of host memory allocating the frame uniforms")) << r.err;
   expect_one_line(r);
-  // Later host allocations: the scene's, then the read-back buffers; each is named.
-  for (int n = 3; n <= 12; ++n) {
+  // Later host allocations: the scene's, then the read-back buffers; each is
+  // named, until a count past the last one renders.
+  int failed = 0;
+  bool rendered = false;
+  for (int n = 3; n <= 24 && !rendered; ++n) {
     Result later = run("render " + scene + " --debug-fail host-alloc:" + std::to_string(n) + " --out " + path("o.exr"));
-    if (later.code == 0) break;  // past the last host allocation
+    rendered = later.code == 0;  // past the last host allocation
+    if (rendered) break;
+    ++failed;
     EXPECT_EQ(later.code, 75) << n << ": " << later.err;
     EXPECT_TRUE(contains(later.err, "out of host memory allocating the ")) << later.err;
   }
+  EXPECT_GT(failed, 0) << "no later host allocation was failed";
+  EXPECT_TRUE(rendered) << "host-alloc:24 still failed: more host allocations than the test expects";
   expect_no_outputs({"o.exr"});
 }
 
@@ -108,12 +115,8 @@ TEST_F(Cli, ALostDeviceKeepsTheFinishedFramesAndExits75) {
 
 TEST_F(Cli, BadDebugFailFlag) {
   const std::string scene = write("scene.json", kScene);
-  for (const char* v : {"alloc:1", "submit:0", "submit:", "host-alloc:x"}) {
-    Result r = run("render " + scene + " --debug-fail " + v + " --out " + path("o.exr"));
-    EXPECT_EQ(r.code, 2) << v << ": " << r.err;
-    EXPECT_TRUE(contains(r.err, "--debug-fail")) << r.err;
-    expect_no_outputs();
-  }
+  for (const char* v : {"alloc:1", "submit:0", "submit:", "host-alloc:x"})
+    expect_bad_input("render " + scene + " --debug-fail " + v + " --out " + path("o.exr"), {"--debug-fail"});
 }
 
 TEST_F(Cli, SigtermFinishesTheFrameWritesItAndExits143) {

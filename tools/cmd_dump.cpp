@@ -78,8 +78,11 @@ int run_dump(DumpCommand& c) {
     }
     // What the history holds after this frame (the accumulated colour) and what
     // it reprojected: a non-finite value there would stay for good.
+    // The values the dump's file holds: the accumulated colour's rgb (its file
+    // layer has no alpha), the reprojected history's rgba and the count.
     size_t history_nonfinite = 0;
-    for (const std::vector<float>* v : {&img.colour, &img.history, &img.count})
+    for (size_t i = 0; i < img.colour.size(); ++i) history_nonfinite += i % 4 != 3 && !std::isfinite(img.colour[i]);
+    for (const std::vector<float>* v : {&img.history, &img.count})
       for (float x : *v) history_nonfinite += !std::isfinite(x);
     std::printf("%s: %zu of %zu pixels rejected history, %zu non-finite samples replaced; %zu reprojected through "
                 "a specular chain, of which %zu found another chain and %zu were not solved; %zu extra samples "

@@ -132,6 +132,6 @@ void install_interrupt_handler() {
 
 bool interrupted() { return g_signal != 0; }
 
-int interrupted_exit_code() { return 128 + (g_signal ? int(g_signal) : SIGINT); }
+int interrupted_exit_code() { return g_signal ? 128 + int(g_signal) : kExitInterrupted; }
 
 }  // namespace ag::cli
