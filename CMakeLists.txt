@@ -92,6 +92,8 @@ add_library(afterglow_engine STATIC
   engine/render/accumulate_stage.cpp
   engine/render/tonemap_stage.cpp
   engine/render/extra_stage.cpp
+  engine/render/denoise_stage.cpp
+  engine/render/frame_resources.cpp
   engine/render/scene_buffers.cpp
   engine/render/renderer.cpp
   engine/io/atomic_file.cpp

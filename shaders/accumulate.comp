@@ -23,6 +23,7 @@ layout(constant_id = kSpecAccumChain) const uint kChain = 0;
 layout(constant_id = kSpecAccumColour) const uint kColour = 0;
 layout(constant_id = kSpecAccumExtra) const uint kExtra = 0;
 layout(constant_id = kSpecAccumLargeScene) const uint kLarge = 0;
+layout(constant_id = kSpecAccumDenoise) const uint kDenoise = 0;
 const bool kLargeScene = kLarge != 0u;  // the scene in buffers with a BVH (scene_access.glsl)
 bool colour_test(uint bit) { return (kColour & bit) != 0u; }
 bool fast_history() { return (kColour & (kReprojClip | kReprojClamp)) != 0u; }
@@ -49,7 +50,12 @@ layout(std430, binding = kAcBindingExtraList) buffer ExtraBlock {
   uvec4 extra_entries[];  // shared.h kExtraPartial
 };
 
+layout(std430, binding = kAcBindingGuide) readonly buffer GuideBlock { uvec4 guide[]; };  // with kDenoise
+layout(binding = kAcBindingFeaturesIn, rgba32f) uniform readonly image2D features_in;     // with kDenoise
+layout(binding = kAcBindingFeaturesOut, rgba32f) uniform writeonly image2D features_out;  // with kDenoise
+
 #include "random.glsl"
+#include "guide.glsl"
 #include "intersect.glsl"
 #include "scatter.glsl"
 #include "scene_access.glsl"
@@ -69,6 +75,7 @@ struct History {
   vec4 where;     // debug view: xy the old image position, z solver iterations, w its residual
   vec4 fast;      // the short history at the same place (with the colour tests)
   float coverage; // the part of the bilinear footprint whose taps matched (1: all)
+  vec4 features;  // with kDenoise: the history's albedo and mean luma^2, resampled like the colour
 };
 
 // With chains, the history's path length also carries a tag of its chain in
@@ -170,7 +177,7 @@ bool solve_chain(inout vec2 x, uint chain, vec3 c_old, vec3 q, bool q_sky, out f
 // the previous camera, so positions far from the origin keep their precision.
 // t is the first-hit distance, target and chain this frame's (shared.h kChain*).
 History reproject(ivec2 pix, float t, vec4 target, uint chain, inout uint mask) {
-  History h = History(vec3(0.0), 0.0, 0.0, false, vec4(-1.0), vec4(0.0), 0.0);
+  History h = History(vec3(0.0), 0.0, 0.0, false, vec4(-1.0), vec4(0.0), 0.0, vec4(0.0));
   vec2 size = vec2(u.width, u.height);
   // The exact ray sample 0 traced, so P is the point whose distance we have.
   vec2 ndc = (vec2(pix) + u.jitter.xy) / size * 2.0 - 1.0;
@@ -247,6 +254,7 @@ History reproject(ivec2 pix, float t, vec4 target, uint chain, inout uint mask) 
     float w = same ? tap_w[k] : 0.0;
     h.colour += w * taps[k].rgb;
     if (fast_history()) h.fast += w * imageLoad(fast_in, tap_xy[k]);
+    if (kDenoise != 0u) h.features += w * imageLoad(features_in, tap_xy[k]);
     h.distance += w > 0.0 ? w * t_k : 0.0;
     weight_sum += w;
     if (w > best_w) {
@@ -271,6 +279,7 @@ History reproject(ivec2 pix, float t, vec4 target, uint chain, inout uint mask) 
   h.coverage = weight_sum;
   h.colour /= weight_sum;
   h.fast /= weight_sum;
+  h.features /= weight_sum;
   h.distance = sky ? kInfinity : h.distance / weight_sum;
   h.valid = true;
   return h;
@@ -279,7 +288,9 @@ History reproject(ivec2 pix, float t, vec4 target, uint chain, inout uint mask) 
 History same_pixel(ivec2 pix) {
   vec4 c = imageLoad(hist_in, pix);
   vec4 fast = fast_history() ? imageLoad(fast_in, pix) : vec4(0.0);
-  return History(c.rgb, imageLoad(count_in, pix).r, c.a, true, vec4(vec2(pix) + u.jitter.zw, 0.0, 0.0), fast, 1.0);
+  vec4 features = kDenoise != 0u ? imageLoad(features_in, pix) : vec4(0.0);
+  return History(c.rgb, imageLoad(count_in, pix).r, c.a, true, vec4(vec2(pix) + u.jitter.zw, 0.0, 0.0), fast, 1.0,
+                 features);
 }
 
 // YCoCg: luma and two chroma axes, in which a box follows colours better
@@ -357,7 +368,7 @@ void accumulate_pixel(ivec2 pix, bool primary) {
   }
   uint mask = 0u;
 
-  History h = History(vec3(0.0), 0.0, 0.0, false, vec4(-1.0), vec4(0.0), 0.0);
+  History h = History(vec3(0.0), 0.0, 0.0, false, vec4(-1.0), vec4(0.0), 0.0, vec4(0.0));
   if (u.history_valid == 0u) {
     mask |= kMaskReset;
   } else {
@@ -418,14 +429,25 @@ void accumulate_pixel(ivec2 pix, bool primary) {
   vec3 result;
   float count;
   vec4 fast = vec4(c, y_new * y_new);
+  // The denoise stage's features: this frame's albedo and the luma's square
+  // (Rec. 709 luma, as the denoise passes take it), blended like the colour,
+  // so the colour divided by the albedo is the mean illumination and the
+  // moment gives the samples' variance.
+  vec4 features = vec4(0.0);
+  if (kDenoise != 0u) {
+    float y_lum = dot(c_long, vec3(0.2126, 0.7152, 0.0722));
+    features = vec4(guide_albedo(guide[pix.y * u.width + pix.x]), y_lum * y_lum);
+  }
   if (!finite) {
     // A NaN or Inf sample never enters the history: keep the history as it was.
     mask |= kMaskNanReplaced;
     result = h.valid ? h.colour : vec3(0.0);
     count = n;
     fast = h.valid ? h.fast : vec4(0.0);
+    features = h.valid ? h.features : vec4(features.rgb, 0.0);
   } else if (h.valid) {
     result = mix(h.colour, c_long, a);
+    features = mix(h.features, features, a);
     count = n + 1.0;
     // The short history: the running mean for its first frames, then the fixed weight.
     fast = mix(h.fast, fast, max(1.0 / (n + 1.0), u.colour_test.z));
@@ -434,6 +456,7 @@ void accumulate_pixel(ivec2 pix, bool primary) {
     count = 1.0;
   }
   if (fast_history()) imageStore(fast_out, pix, fast);
+  if (kDenoise != 0u) imageStore(features_out, pix, features);
   imageStore(hist_out, pix, vec4(result, kChain != 0u ? tagged(target.w, chain) : target.w));
   if (kChain != 0u && chain != 0u) imageStore(hist_chain_out, pix, uvec4(chain));
   imageStore(count_out, pix, vec4(count));

@@ -16,17 +16,37 @@ layout(std430, binding = kRtBindingColour) buffer RawBlock { vec4 raw[]; };  // 
 layout(push_constant) uniform PassBlock { RaytracePass pass; };
 layout(binding = kRtBindingTarget, rgba32f) uniform writeonly image2D out_target;  // with kFeatureChain
 layout(binding = kRtBindingChain, r32ui) uniform writeonly uimage2D out_chain;     // with kFeatureChain
+layout(std430, binding = kRtBindingGuide) writeonly buffer GuideBlock { uvec4 guide[]; };  // with kFeatureGuide
 
 #include "trace.glsl"
+#include "guide.glsl"
+
+// What the denoise stage divides the colour by: the material's reflectance at
+// p, its lobes weighted by their probabilities (a dielectric's as white); 1
+// for a light, whose colour is its own.
+vec3 surface_albedo(Material m, vec3 p) {
+  if ((m.flags & kMatEmissive) != 0u) return vec3(1.0);
+  return m.diffuse_albedo.a * diffuse_albedo(m, p) + m.metal_albedo.a * m.metal_albedo.rgb +
+         vec3(m.absorption.a);
+}
+
+// The guide of what a ray shows after len along the way (the sky where it hit
+// nothing), tinted by the mirrors on the way.
+Guide guide_of(Hit h, bool hit, vec3 d, vec3 tint, float len) {
+  if (!hit) return Guide(tint, -d, kInfinity);
+  return Guide(tint * surface_albedo(material_at(h.material), h.p), dot(d, h.n) < 0.0 ? h.n : -h.n, len);
+}
 
 // Sample 0's specular chain (shared.h kChain*): its camera ray followed through
 // perfect mirrors and clear glass, always by the same lobe, to the first vertex
 // that is not specular. Only geometry: the colour comes from the random paths,
 // so the estimate is the same unbiased one with or without the chain.
 // h, hit: the camera ray's first hit, which sample 0's path already found.
-void trace_chain(vec3 d, Hit h, bool hit, out vec4 target, out uint chain) {
+// g: the denoise stage's guide of Q (with kFeatureGuide).
+void trace_chain(vec3 d, Hit h, bool hit, out vec4 target, out uint chain, inout Guide g) {
   chain = 0u;
   float len = 0.0;
+  vec3 tint = vec3(1.0);
   vec3 o = u.cam_origin.xyz;
   for (uint v = 0u; v <= kChainVertices; ++v) {
     if (v > 0u) {
@@ -35,6 +55,7 @@ void trace_chain(vec3 d, Hit h, bool hit, out vec4 target, out uint chain) {
     }
     if (!hit) {
       target = vec4(d, kInfinity);  // the sky: a point at infinity, only its direction
+      if (has(kFeatureGuide)) g = guide_of(h, false, d, tint, kInfinity);
       return;
     }
     len += h.t;
@@ -43,8 +64,10 @@ void trace_chain(vec3 d, Hit h, bool hit, out vec4 target, out uint chain) {
     if (kind == 0u || v == kChainVertices) {
       if (kind != 0u) chain |= kChainTooLong;
       target = vec4(h.p - u.cam_origin.xyz, len);
+      if (has(kFeatureGuide)) g = guide_of(h, true, d, tint, len);
       return;
     }
+    if (kind == 1u) tint *= m.metal_albedo.rgb;
     bool entering = dot(d, h.n) < 0.0;
     vec3 n = entering ? h.n : -h.n;
     vec3 next;
@@ -107,10 +130,13 @@ void main() {
     if (k == 0u) colour.g = uintBitsToFloat(0x7fc00000u);  // NaN
     if (k == 1u) colour.r = uintBitsToFloat(0x7f800000u);  // +Inf
   }
+  // The guide of the first hit, or with chains of what the chain ends on.
+  Guide g = Guide(vec3(1.0), vec3(0.0, 0.0, 1.0), kInfinity);
+  if (has(kFeatureGuide) && pass.pass == 0u) g = guide_of(first, first_valid, first_dir, vec3(1.0), distance);
   if (has(kFeatureChain) && pass.pass == 0u) {
     vec4 target;
     uint chain;
-    trace_chain(first_dir, first, first_valid, target, chain);
+    trace_chain(first_dir, first, first_valid, target, chain, g);
     if (chain != 0u) {
       imageStore(out_target, ivec2(pix), target);
       imageStore(out_chain, ivec2(pix), uvec4(chain));
@@ -118,6 +144,7 @@ void main() {
     }
   }
   raw[pixel_index] = vec4(colour, distance);
+  if (has(kFeatureGuide) && pass.pass == 0u) guide[pixel_index] = pack_guide(g);
   if (has(kFeatureCountRays))
     for (uint k = 0u; k < kRayCounts; ++k) atomicAdd(ray_count[k], rays[k]);
 }

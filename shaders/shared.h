@@ -57,6 +57,7 @@ AG_CONST kRtBindingColour = 2;    // storage buffer vec4[width * height], writte
 AG_CONST kRtBindingTarget = 3;    // storage image rgba32f, written with kFeatureChain (see below)
 AG_CONST kRtBindingChain = 4;     // storage image r32ui, written with kFeatureChain
 AG_CONST kRtBindingRayCount = 5;  // storage buffer of kRayCount* uints, added to with kFeatureCountRays
+AG_CONST kRtBindingGuide = 6;     // storage buffer uvec4[width * height], written with kFeatureGuide (see below)
 AG_CONST kRayCountPath = 0u;      // path segments (the camera ray and every bounce)
 AG_CONST kRayCountShadow = 1u;    // light sampling's shadow rays
 AG_CONST kRayCountChain = 2u;     // rays of the specular chain (kFeatureChain)
@@ -194,6 +195,52 @@ AG_CONST kExBindingMask = 6;      // r32ui, the mask: the extra samples in bits 
 AG_CONST kAcBindingExtraList = 17;   // storage buffer, the extra-sample list (kSpecAccumExtra), appended to
 AG_CONST kSpecAccumExtra = 5;        // 1: append pixels that lost or lack history to the extra-sample list
 AG_CONST kSpecAccumLargeScene = 6;   // 1: the scene in buffers with a BVH (kFeatureBvh), for the chain solve
+AG_CONST kSpecAccumDenoise = 7;      // 1: also accumulate the denoise stage's albedo and luma moment (kAcBindingFeatures*)
+AG_CONST kAcBindingGuide = 18;       // storage buffer, this frame's guide (kRtBindingGuide), read with kSpecAccumDenoise
+AG_CONST kAcBindingFeaturesIn = 19;  // rgba32f, the history's albedo (rgb) and mean luma^2 (a), read
+AG_CONST kAcBindingFeaturesOut = 20; // rgba32f, the same, written
+
+// The denoise stage (denoise_stage.h, shaders/denoise_*.comp): spatiotemporal
+// variance-guided filtering (SVGF, Schied et al. 2017) of the accumulated
+// colour, on illumination (colour / albedo). The raytrace stage writes, for
+// sample 0, the guide of what the pixel shows (kRtBindingGuide: for a pixel
+// with a specular chain the chain's end point Q, see kChain*): one uvec4, x y
+// the albedo (packHalf2x16: r g, b and 0), z the normal (octahedral,
+// packSnorm2x16), w the depth (the path's length to what it shows, +inf for
+// the sky). Accumulate blends the albedo and the luma's second moment into the
+// history beside the colour, with the same weights. The passes, each a
+// dispatch with a barrier after it: prepare (demodulate, variance from the
+// moments, depth gradient), variance (a spatial estimate where the history is
+// short, the firefly clamp), then kDenoiseMaxPasses at most a-trous passes of
+// step 1, 2, 4, ...; the last multiplies the albedo back. Frame-local data
+// lives in buffers read through their addresses (llvmpipe gathers such a load
+// in one instruction; an image store costs it about 5x a buffer store).
+AG_CONST kDenoiseOff = 0u;
+AG_CONST kDenoiseSvgf = 1u;
+AG_CONST kDenoiseMaxPasses = 8u;
+AG_CONST kDenoisePixelsPerInvocation = 4u;  // a row of pixels an invocation, as accumulate
+// Push constants of every denoise pass: the buffers' addresses (low, high 32 bits).
+struct DenoisePass {
+  uvec4 guide_aux;       // xy the guide (kRtBindingGuide), zw the per-pixel aux (DenoiseAux)
+  uvec4 src_dst;         // xy the illumination read, zw the illumination written (vec4: rgb, a variance)
+  uvec4 denoised;        // xy the output: rgb the denoised colour (last pass), a the variance (variance pass);
+                         // zw the geometry (vec4: xyz the guide's normal, w its depth, unpacked by prepare)
+  uint step;             // the a-trous step, 1 << pass
+  uint pass;             // the a-trous pass
+  uint pad0, pad1;
+  vec4 params;           // x sigma_luma, y sigma_normal (exponent), z sigma_depth, w the firefly clamp's k (0: off)
+};
+// Per pixel, written by prepare: x the depth gradient (packHalf2x16: depth per
+// pixel in x and y), y z the albedo the colour was divided by (packHalf2x16:
+// r g, b and the history's length in frames).
+// Descriptor set 0 of the denoise passes.
+AG_CONST kDnBindingFrame = 0;      // uniform FrameUniforms
+AG_CONST kDnBindingHistory = 1;    // rgba32f, this frame's accumulated colour (rgb), read by prepare; written by the
+                                   // first a-trous pass with kSpecDnFeedback
+AG_CONST kDnBindingCount = 2;      // r32f, this frame's history length, read
+AG_CONST kDnBindingFeatures = 3;   // rgba32f, the history's albedo and luma moment (kAcBindingFeaturesOut), read
+AG_CONST kSpecDnLast = 0;          // a-trous: 1 for the last pass (multiplies the albedo back, writes the output)
+AG_CONST kSpecDnFeedback = 1;      // a-trous: 1 where the first pass's output replaces the colour history
 
 // Descriptor set 0 of the tonemap stage.
 AG_CONST kTmBindingFrame = 0;     // uniform FrameUniforms
@@ -241,6 +288,8 @@ AG_CONST kFeatureCountRays = 2048u;
 // read through their addresses (SceneAddresses) and the spheres in a BVH, for scenes past the
 // uniform block's maxima or past the measured switch point (RenderSettings::bvh).
 AG_CONST kFeatureBvh = 4096u;
+// A setting: raytrace also writes the denoise stage's guide (kRtBindingGuide).
+AG_CONST kFeatureGuide = 8192u;
 
 // Material flags (Material.flags).
 AG_CONST kMatChecker = 1u;   // diffuse albedo is a 3D checkerboard of albedo / albedo2
@@ -358,6 +407,7 @@ struct FrameUniforms {
 #ifdef __cplusplus
 static_assert(sizeof(RaytracePass) == 16);
 static_assert(sizeof(ExtraListHeader) == 32);
+static_assert(sizeof(DenoisePass) == 80);
 static_assert(sizeof(Sphere) == 32);
 static_assert(sizeof(BvhNode) == 112);
 static_assert(sizeof(SceneAddresses) == 32);

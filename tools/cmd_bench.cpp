@@ -24,7 +24,7 @@ namespace {
 
 struct BenchCommand {
   RenderFlags flags;
-  std::string spp_list = "1", accumulate_list = "none", alpha_list = "0.1";
+  std::string spp_list = "1", accumulate_list = "none", alpha_list = "0.1", denoise_list = "off";
   uint32_t warmup = 3, repeat = 10;
   std::string json_out;
   bool count_rays = false, fma_ceiling = false;
@@ -66,12 +66,15 @@ int run_bench(BenchCommand& c) {
   }
   std::vector<uint32_t> modes;
   for (const auto& m : split("--accumulate", c.accumulate_list)) modes.push_back(parse_accumulate("--accumulate", m));
+  std::vector<uint32_t> denoisers;
+  for (const auto& d : split("--denoise", c.denoise_list)) denoisers.push_back(parse_denoise("--denoise", d));
   std::vector<std::string> alphas = split("--alpha", c.alpha_list);
   for (const auto& a : alphas) parse_alpha("--alpha", a);
   if (!c.json_out.empty()) io::prepare_output(c.json_out);
 
   RenderFlags base = c.flags;
   base.accumulate = "none";
+  base.denoise = "off";
   Job job = make_job(base);
   const uint32_t frames = c.flags.frames.value_or(job.path.kind == CameraPath::Kind::kFile ? job.frames : 30);
   job.settings.tonemap = true;  // a displayed frame has all three stages
@@ -104,17 +107,25 @@ int run_bench(BenchCommand& c) {
     std::printf("FMA ceiling: %.1f G fused multiply-adds/s (shaders/fma_ceiling.comp, best of 3)\n", fma_rate * 1e-9);
   }
   const bool extra = job.settings.extra_spp > 0;
-  std::printf("%5s %-10s %6s | %-26s | %-26s | %-26s | %-26s | %9s%s\n", "spp", "accumulate", "alpha",
+  bool denoising = false;
+  for (uint32_t d : denoisers) denoising |= d != gpu::kDenoiseOff;
+  // The denoise stage's passes: prepare, variance and the a-trous passes.
+  const uint32_t denoise_dispatches = job.settings.denoise_passes + 2;
+  std::printf("%5s %-10s %6s %-7s | %-26s | %-26s | %-26s | %-26s | %9s%s%s\n", "spp", "accumulate", "alpha", "denoise",
               "raytrace ms (med min max)", "accumulate ms", "tonemap ms", "frame wall ms", "Msamples/s",
-              extra ? " | extra ms (med min max)" : "");
+              extra ? " | extra ms (med min max)    " : "",
+              denoising ? " | denoise ms (med min max)   | per pass" : "");
 
   for (uint32_t spp : spps)
     for (uint32_t mode : modes)
-      for (const auto& alpha_text : alphas) {
+      for (const auto& alpha_text : alphas)
+      for (uint32_t denoise : denoisers) {
         if (mode == gpu::kAccumNone && alpha_text != alphas.front()) continue;  // alpha means nothing there
+        if (mode == gpu::kAccumNone && denoise != gpu::kDenoiseOff) continue;  // svgf filters the history
         RenderSettings s = job.settings;
         s.spp = spp;
         s.accumulate = mode;
+        s.denoise = denoise;
         s.alpha = parse_alpha("--alpha", alpha_text);
         Renderer renderer(ctx, job.scene, s);
         std::array<std::vector<double>, kStageCount> stage;
@@ -138,7 +149,8 @@ int run_bench(BenchCommand& c) {
               if (st.stage_ms[k] >= 0) stage[k].push_back(st.stage_ms[k]);
         }
         Summary rt = summarise(stage[kStageRaytrace]), ac = summarise(stage[kStageAccumulate]),
-                tm = summarise(stage[kStageTonemap]), ex = summarise(stage[kStageExtra]), wl = summarise(wall);
+                tm = summarise(stage[kStageTonemap]), ex = summarise(stage[kStageExtra]),
+                dn = summarise(stage[kStageDenoise]), wl = summarise(wall);
         double msps = rt.median > 0 ? double(s.width) * s.height * spp / (rt.median * 1e3) : 0.0;
         auto cell = [](const Summary& x) {
           char b[64];
@@ -148,9 +160,13 @@ int run_bench(BenchCommand& c) {
             std::snprintf(b, sizeof(b), "%8.3f %8.3f %8.3f", x.median, x.min, x.max);
           return std::string(b);
         };
-        std::printf("%5u %-10s %6s | %-26s | %-26s | %-26s | %-26s | %9.2f%s%s\n", spp, accumulate_name(mode),
-                    mode == gpu::kAccumNone ? "-" : alpha_text.c_str(), cell(rt).c_str(), cell(ac).c_str(),
-                    cell(tm).c_str(), cell(wl).c_str(), msps, extra ? " | " : "", extra ? cell(ex).c_str() : "");
+        char per_pass[32] = "-";
+        if (dn.median >= 0) std::snprintf(per_pass, sizeof(per_pass), "%8.3f", dn.median / denoise_dispatches);
+        std::printf("%5u %-10s %6s %-7s | %-26s | %-26s | %-26s | %-26s | %9.2f%s%-26s%s%-26s%s%s\n", spp,
+                    accumulate_name(mode), mode == gpu::kAccumNone ? "-" : alpha_text.c_str(), denoise_name(denoise),
+                    cell(rt).c_str(), cell(ac).c_str(), cell(tm).c_str(), cell(wl).c_str(), msps, extra ? " | " : "",
+                    extra ? cell(ex).c_str() : "", denoising ? " | " : "", denoising ? cell(dn).c_str() : "",
+                    denoising ? " | " : "", denoising ? per_pass : "");
         std::fflush(stdout);
         nlohmann::json config = {{"spp", spp},
                                   {"accumulate", accumulate_name(mode)},
@@ -159,6 +175,9 @@ int run_bench(BenchCommand& c) {
                                   {"accumulate_ms", to_json(ac)},
                                   {"tonemap_ms", to_json(tm)},
                                   {"extra_ms", to_json(ex)},
+                                  {"denoise", denoise_name(denoise)},
+                                  {"denoise_ms", to_json(dn)},
+                                  {"denoise_dispatches", denoise != gpu::kDenoiseOff ? denoise_dispatches : 0},
                                   {"frame_wall_ms", to_json(wl)},
                                   {"raytrace_msamples_per_s", msps}};
         if (c.count_rays) {
@@ -205,9 +224,12 @@ void add_bench_command(CLI::App& app, std::function<int()>& action) {
   cmd->remove_option(cmd->get_option("--spp"));
   cmd->remove_option(cmd->get_option("--accumulate"));
   cmd->remove_option(cmd->get_option("--alpha"));
+  cmd->remove_option(cmd->get_option("--denoise"));
   cmd->add_option("--spp", c->spp_list, "comma-separated samples per pixel, e.g. 1,4,16 (default 1)");
   cmd->add_option("--accumulate", c->accumulate_list, "comma-separated modes: none,plain,reproject (default none)");
   cmd->add_option("--alpha", c->alpha_list, "comma-separated alphas, numbers or auto (default 0.1)");
+  cmd->add_option("--denoise", c->denoise_list,
+                  "comma-separated denoisers: off,svgf (default off; svgf only with accumulation)");
   cmd->add_option("--warmup", c->warmup, "frames rendered before timing (default 3)");
   cmd->add_option("--repeat", c->repeat, "times the camera path is rendered and timed (default 10)");
   cmd->add_option("--json", c->json_out, "write the results as JSON");

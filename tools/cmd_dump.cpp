@@ -80,8 +80,13 @@ int run_dump(DumpCommand& c) {
     // it reprojected: a non-finite value there would stay for good.
     // The values the dump's file holds: the accumulated colour's rgb (its file
     // layer has no alpha), the reprojected history's rgba and the count.
-    size_t history_nonfinite = 0;
-    for (size_t i = 0; i < img.colour.size(); ++i) history_nonfinite += i % 4 != 3 && !std::isfinite(img.colour[i]);
+    auto nonfinite_rgb = [](const std::vector<float>& rgba) {
+      size_t k = 0;
+      for (size_t i = 0; i < rgba.size(); ++i) k += i % 4 != 3 && !std::isfinite(rgba[i]);
+      return k;
+    };
+    const bool denoised = !img.accumulated.empty();
+    size_t history_nonfinite = nonfinite_rgb(denoised ? img.accumulated : img.colour);
     for (const std::vector<float>* v : {&img.history, &img.count})
       for (float x : *v) history_nonfinite += !std::isfinite(x);
     std::printf("%s: %zu of %zu pixels rejected history, %zu non-finite samples replaced; %zu reprojected through "
@@ -89,6 +94,7 @@ int run_dump(DumpCommand& c) {
                 "on %zu pixels; %zu non-finite values in the history\n",
                 path.c_str(), rejected, img.mask.size(), replaced, chain, mismatch, unsolved, extra_samples,
                 extra_pixels, history_nonfinite);
+    if (denoised) std::printf("%s: %zu non-finite values in the denoised colour\n", path.c_str(), nonfinite_rgb(img.colour));
   }
   renderer.finish();
   return validation_status(ctx);

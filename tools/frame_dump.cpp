@@ -57,10 +57,20 @@ void write_frame_dump(const std::string& path, const FrameImages& img) {
       {"reprojected_offset", {"X", "Y"}, moved.data(), 2},
       {"chain_solver", {"iterations", "residual"}, solver.data(), 2},
       {"nan_replaced", {"Y"}, nan_replaced.data(), 1},
-      {"accumulated", {"R", "G", "B"}, img.colour.data(), 4},
+      {"accumulated", {"R", "G", "B"}, (img.accumulated.empty() ? img.colour : img.accumulated).data(), 4},
       {"count", {"Y"}, img.count.data(), 1},
       {"tonemapped", {"R", "G", "B"}, ldr.data(), 3},
   };
+  if (!img.accumulated.empty()) {
+    // The denoise stage: its output, the variance it started from, the
+    // history length it saw (the count), and the guide of sample 0.
+    layers.push_back({"denoised", {"R", "G", "B"}, img.colour.data(), 4});
+    layers.push_back({"variance", {"Y"}, img.variance.data(), 1});
+    layers.push_back({"history_length", {"Y"}, img.count.data(), 1});
+    layers.push_back({"albedo", {"R", "G", "B"}, img.albedo.data(), 3});
+    layers.push_back({"normal", {"X", "Y", "Z"}, img.normal.data(), 3});
+    layers.push_back({"guide_depth", {"Z"}, img.guide_depth.data(), 1});
+  }
   io::write_exr_layers(path, img.width, img.height, layers);
 }
 

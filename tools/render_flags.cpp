@@ -48,6 +48,17 @@ void add_render_flags(CLI::App* cmd, RenderFlags& f) {
                   "raytrace samples per dispatch (default 0: automatic, at most 32768 loop iterations per pixel)");
   cmd->add_option("--tile-order", f.tile_order,
                   "spread: raytrace workgroups take the tile rows in a strided order (default); linear: in image order");
+  cmd->add_option("--denoise", f.denoise,
+                  "off: the accumulated colour as it is (default; the window's default is svgf); svgf: "
+                  "spatiotemporal variance-guided filtering after accumulation (docs/denoise.md)");
+  cmd->add_option("--denoise-passes", f.denoise_passes, "svgf: a-trous passes, steps 1, 2, 4, ... (default 4, at most 8)");
+  cmd->add_option("--denoise-sigma-luma", f.denoise_sigma_luma,
+                  "svgf: the luminance test's width in standard deviations of the pixel's mean (default 4)");
+  cmd->add_option("--denoise-firefly-k", f.denoise_firefly_k,
+                  "svgf: where the history is short, a pixel's luminance at most its neighbours' mean + k sigma "
+                  "(default 3; 0: no clamp)");
+  cmd->add_option("--denoise-feedback", f.denoise_feedback,
+                  "svgf: on: the first a-trous pass's output replaces the colour history, as SVGF does; off (default)");
   cmd->add_flag("--debug-inject-nonfinite", f.inject_nonfinite,
                 "debug: the raytrace stage writes NaN and Inf samples at a fixed pattern of pixels");
   add_device_flags(cmd, f.device);
@@ -86,6 +97,14 @@ uint32_t parse_reproject(const std::string& flag, const std::string& v) {
   }
   return flags;
 }
+
+uint32_t parse_denoise(const std::string& flag, const std::string& v) {
+  if (v == "off") return gpu::kDenoiseOff;
+  if (v == "svgf") return gpu::kDenoiseSvgf;
+  throw InputError(flag + ": expected off or svgf, got \"" + v + "\"");
+}
+
+const char* denoise_name(uint32_t denoise) { return denoise == gpu::kDenoiseSvgf ? "svgf" : "off"; }
 
 float parse_alpha(const std::string& flag, const std::string& v) {
   if (v == "auto") return 0.0f;
@@ -142,12 +161,28 @@ Job make_job(const RenderFlags& f) {
   } else if (job.path.kind == CameraPath::Kind::kFile) {
     job.frames = uint32_t(job.path.poses.size());
   }
+  s.denoise = parse_denoise("--denoise", f.denoise);
   if (!f.accumulate.empty())
     s.accumulate = parse_accumulate("--accumulate", f.accumulate);
   else if (!rec.accumulate.empty())
     s.accumulate = parse_accumulate(f.camera_path + ": settings.accumulate", rec.accumulate);
   else
-    s.accumulate = job.frames > 1 ? gpu::kAccumReproject : gpu::kAccumNone;
+    s.accumulate = job.frames > 1 || s.denoise != gpu::kDenoiseOff ? gpu::kAccumReproject : gpu::kAccumNone;
+  // The filter's variance comes from the history's moments.
+  if (s.denoise != gpu::kDenoiseOff && s.accumulate == gpu::kAccumNone)
+    throw InputError("--denoise: svgf filters the accumulated history; it needs --accumulate plain or reproject");
+  if (f.denoise_passes < 1 || f.denoise_passes > gpu::kDenoiseMaxPasses)
+    throw InputError("--denoise-passes: must be in [1, " + std::to_string(gpu::kDenoiseMaxPasses) + "]");
+  s.denoise_passes = f.denoise_passes;
+  if (!(f.denoise_sigma_luma > 0.0f) || !std::isfinite(f.denoise_sigma_luma))
+    throw InputError("--denoise-sigma-luma: must be a positive number");
+  s.denoise_sigma_luma = f.denoise_sigma_luma;
+  if (!(f.denoise_firefly_k >= 0.0f) || !std::isfinite(f.denoise_firefly_k))
+    throw InputError("--denoise-firefly-k: must be a number >= 0");
+  s.denoise_firefly_k = f.denoise_firefly_k;
+  if (f.denoise_feedback != "on" && f.denoise_feedback != "off")
+    throw InputError("--denoise-feedback: expected on or off, got \"" + f.denoise_feedback + "\"");
+  s.denoise_feedback = f.denoise_feedback == "on";
   if (f.alpha)
     s.alpha = parse_alpha("--alpha", *f.alpha);
   else

@@ -36,6 +36,11 @@ struct RenderFlags {
   float extra_budget = RenderSettings{}.extra_budget;
   float extra_agree = RenderSettings{}.extra_agree;
   std::string tile_order = "spread";
+  std::string denoise = "off";  // the window's default is svgf (cmd_view.cpp)
+  uint32_t denoise_passes = RenderSettings{}.denoise_passes;
+  float denoise_sigma_luma = RenderSettings{}.denoise_sigma_luma;
+  float denoise_firefly_k = RenderSettings{}.denoise_firefly_k;
+  std::string denoise_feedback = "off";
   DeviceFlags device;
 };
 
@@ -56,6 +61,9 @@ uint32_t parse_accumulate(const std::string& flag, const std::string& value);
 const char* accumulate_name(uint32_t mode);
 // "paper" -> 0, "chain" -> kReprojChain.
 uint32_t parse_reproject(const std::string& flag, const std::string& value);
+// "off" -> kDenoiseOff, "svgf" -> kDenoiseSvgf.
+uint32_t parse_denoise(const std::string& flag, const std::string& value);
+const char* denoise_name(uint32_t denoise);
 // "auto" -> 0, else a number in (0, 1].
 float parse_alpha(const std::string& flag, const std::string& value);
 

@@ -72,6 +72,14 @@ void write_outputs(const std::vector<std::string>& outputs, uint32_t frame, cons
           l.push_back({"", {"count"}, img.count.data(), 1});
           l.push_back({"", {"extra"}, extra.data(), 1});
         }
+        if (!img.accumulated.empty()) {
+          // With the denoise stage (RGB is its output): what went in and what guided it.
+          l.push_back({"raw", {"R", "G", "B"}, img.raw.data(), 4});
+          l.push_back({"accumulated", {"R", "G", "B"}, img.accumulated.data(), 4});
+          l.push_back({"albedo", {"R", "G", "B"}, img.albedo.data(), 3});
+          l.push_back({"normal", {"X", "Y", "Z"}, img.normal.data(), 3});
+          l.push_back({"", {"variance"}, img.variance.data(), 1});
+        }
         io::write_exr_layers(name, img.width, img.height, l);
       } else if (io::extension(name) == ".exr") {
         io::write_exr(name, img.width, img.height, img.colour, img.distance);

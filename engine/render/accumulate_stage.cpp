@@ -21,6 +21,8 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, const Accumulate
       image,                              // debug position
       image, image,                       // short history in, out
       VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kAcBindingExtraList
+      VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kAcBindingGuide
+      image, image,                       // features in, out
   };
   for (uint32_t v = 0; v < 3; ++v) {
     if (v == kAccumWithDebug && !in.debug) break;
@@ -34,7 +36,8 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, const Accumulate
                                           {gpu::kSpecAccumChain, chain},
                                           {gpu::kSpecAccumColour, in.colour_tests},
                                           {gpu::kSpecAccumExtra, in.extra && m == gpu::kAccumReproject ? 1u : 0u},
-                                          {gpu::kSpecAccumLargeScene, in.large_scene ? 1u : 0u}});
+                                          {gpu::kSpecAccumLargeScene, in.large_scene ? 1u : 0u},
+                                          {gpu::kSpecAccumDenoise, in.denoise ? 1u : 0u}});
     };
     st.plain[v] = create(gpu::kAccumPlain);
     if (in.mode == gpu::kAccumReproject) st.reproject[v] = create(gpu::kAccumReproject);
@@ -70,6 +73,9 @@ void write_accumulate_sets(const vk::Context& ctx, AccumulateStage& st, VkDescri
           {gpu::kAcBindingFastIn, image, VK_NULL_HANDLE, h.fast[parity].view},
           {gpu::kAcBindingFastOut, image, VK_NULL_HANDLE, h.fast[1 - parity].view},
           {gpu::kAcBindingExtraList, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, in.extra_list->buffer},
+          {gpu::kAcBindingGuide, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, in.guide->buffer},
+          {gpu::kAcBindingFeaturesIn, image, VK_NULL_HANDLE, h.features[parity].view},
+          {gpu::kAcBindingFeaturesOut, image, VK_NULL_HANDLE, h.features[1 - parity].view},
       };
       vk::write_descriptors(ctx, st.sets[slot * 2 + parity], writes);
     }

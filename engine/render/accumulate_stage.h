@@ -19,6 +19,7 @@ struct HistoryImages {
   std::array<vk::Image, 2> count;   // r32f: frames accumulated
   std::array<vk::Image, 2> chain;   // r32ui: the specular chain of the frame that wrote it (1x1 without chains)
   std::array<vk::Image, 2> fast;    // rgba32f: the short history, rgb mean, a mean luma^2 (1x1 without colour tests)
+  std::array<vk::Image, 2> features;// rgba32f: the denoise stage's albedo and mean luma^2 (1x1 without it)
 };
 
 // What the pipelines are specialised to.
@@ -29,6 +30,7 @@ struct AccumulateVariant {
   uint32_t colour_tests = 0;  // shared.h kReprojClip | kReprojClamp | kReprojNeighbourhood
   bool extra = false;         // the reproject pipeline appends to the extra-sample list
   bool large_scene = false;   // the scene in buffers read through their addresses, with a BVH
+  bool denoise = false;       // also the denoise stage's albedo and moment (shared.h kSpecAccumDenoise)
 };
 
 struct AccumulateInputs {
@@ -43,6 +45,7 @@ struct AccumulateInputs {
   const vk::Image* target;
   const vk::Image* chain_image;
   const vk::Buffer* extra_list;  // shared.h ExtraListHeader (a stand-in without extra samples)
+  const vk::Buffer* guide;       // shared.h kRtBindingGuide (a stand-in without the denoise stage)
 };
 
 // What a frame's accumulate writes besides the history: the mask and the

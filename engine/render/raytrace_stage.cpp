@@ -52,6 +52,7 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kRtBindingTarget
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kRtBindingChain
       VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kRtBindingRayCount
+      VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kRtBindingGuide
   };
   // Equal passes: the largest divisor of spp within the loop budget. A ray
   // through the BVH loops over the nodes it visits (at most about eight a
@@ -80,6 +81,7 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
                                (s.light_sampling ? gpu::kFeatureLightSampling : 0u) |
                                (traces_chain(scene, s) ? gpu::kFeatureChain : 0u) |
                                (s.count_rays ? gpu::kFeatureCountRays : 0u) |
+                               (s.denoise != gpu::kDenoiseOff && s.accumulate != 0 ? gpu::kFeatureGuide : 0u) |
                                (st.scene.large ? gpu::kFeatureBvh : 0u)},
       {gpu::kSpecLightCount, st.scene.light_count},
   };
@@ -96,7 +98,7 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
 
 void write_raytrace_sets(const vk::Context& ctx, RaytraceStage& st, VkDescriptorPool pool,
                          const std::vector<VkBuffer>& frame_uniforms, const vk::Buffer& raw, const vk::Image& target,
-                         const vk::Image& chain) {
+                         const vk::Image& chain, const vk::Buffer& guide) {
   st.sets = vk::allocate_sets(ctx, pool, st.pipeline.set_layout, uint32_t(frame_uniforms.size()));
   for (size_t i = 0; i < st.sets.size(); ++i) {
     std::vector<vk::DescriptorWrite> writes = {
@@ -106,6 +108,7 @@ void write_raytrace_sets(const vk::Context& ctx, RaytraceStage& st, VkDescriptor
         {gpu::kRtBindingTarget, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, target.view},
         {gpu::kRtBindingChain, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, chain.view},
         {gpu::kRtBindingRayCount, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, st.ray_count.buffer},
+        {gpu::kRtBindingGuide, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, guide.buffer},
     };
     vk::write_descriptors(ctx, st.sets[i], writes);
   }

@@ -35,10 +35,11 @@ bool traces_chain(const Scene& scene, const RenderSettings& s);
 RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, const RenderSettings& s);
 // The descriptor sets, once the images exist. raw: the raw colour buffer
 // (shared.h kRtBindingColour); target and chain: the chain's images (1x1
-// stand-ins when traces_chain is false).
+// stand-ins when traces_chain is false); guide: the denoise stage's guide
+// (kRtBindingGuide, a stand-in without it).
 void write_raytrace_sets(const vk::Context& ctx, RaytraceStage& st, VkDescriptorPool pool,
                          const std::vector<VkBuffer>& frame_uniforms, const vk::Buffer& raw, const vk::Image& target,
-                         const vk::Image& chain);
+                         const vk::Image& chain, const vk::Buffer& guide);
 // Records every pass, with the barrier between passes (each blends into the
 // raw colour the previous one wrote).
 void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const RaytraceStage& st, uint32_t slot,

@@ -46,12 +46,6 @@ vk::ImageBarrier before_read(const vk::Image& img) {
   return {img.image, kCompute, kWrite, kCompute, kRead, kGeneral, kGeneral};
 }
 
-template <typename T>
-void copy_out(const vk::Buffer& b, std::vector<T>& out, size_t count) {
-  out.resize(count);
-  std::memcpy(out.data(), b.mapped, count * sizeof(T));
-}
-
 }  // namespace
 
 glm::vec2 frame_jitter(uint32_t seed, uint32_t frame) {
@@ -76,6 +70,7 @@ Renderer::Renderer(vk::Context& ctx, const Scene& scene, const RenderSettings& s
     : ctx_(ctx), scene_(scene), settings_(settings), mode_(settings.accumulate) {
   try {
     create();
+    denoise_on_ = denoise_.passes > 0;
   } catch (...) {
     // Refused or out of memory half-way: what exists goes before the context does.
     release();
@@ -91,16 +86,17 @@ void Renderer::create() {
   VK_CHECK(vkCreateCommandPool(ctx.device, &pool_info, nullptr, &command_pool_));
 
   // Sized for every stage's sets in every slot and parity, with room: a slot
-  // has 8 sets (raytrace 1, accumulate 2, extra 2, tonemap 3) holding 13
-  // uniform buffers, 45 storage images and 13 storage buffers (a large
-  // scene's buffers are read through their addresses, with no descriptor).
+  // has 11 sets (raytrace 1, accumulate 2, extra 2, denoise 2, tonemap 4)
+  // holding 16 uniform buffers, 54 storage images and 17 storage buffers (a
+  // large scene's buffers and the denoise stage's are read through their
+  // addresses, with no descriptor).
   VkDescriptorPoolSize sizes[] = {
-      {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 16 * kFrameSlots},
+      {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 24 * kFrameSlots},
       {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 64 * kFrameSlots},
       {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 40 * kFrameSlots},
   };
   VkDescriptorPoolCreateInfo dp{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
-  dp.maxSets = 12 * kFrameSlots;
+  dp.maxSets = 16 * kFrameSlots;
   dp.poolSizeCount = 3;
   dp.pPoolSizes = sizes;
   VK_CHECK(vkCreateDescriptorPool(ctx.device, &dp, nullptr, &descriptor_pool_));
@@ -121,124 +117,47 @@ void Renderer::create() {
 }
 
 void Renderer::create_size_dependent() {
-  const uint32_t limit = ctx_.properties.limits.maxImageDimension2D;
-  const uint32_t w = settings_.width, h = settings_.height;
-  if (w == 0 || h == 0 || w > limit || h > limit)
-    throw InputError("--size: " + std::to_string(w) + "x" + std::to_string(h) +
-                     " is outside this device's image limit 1.." + std::to_string(limit));
-
   // Resources follow the mode the renderer was made with, so it can switch.
-  const bool acc = settings_.accumulate != 0;
-  const bool dbg = acc && settings_.debug_outputs;
-  const bool chain = traces_chain(scene_, settings_);
+  const ResourcePlan plan = plan_resources(settings_, traces_chain(scene_, settings_));
   const uint32_t colour_tests =
       settings_.accumulate == gpu::kAccumReproject ? settings_.reproject_flags & gpu::kReprojColourTests : 0u;
-  const bool fast = (colour_tests & (gpu::kReprojClip | gpu::kReprojClamp)) != 0;
-  const bool extra = acc && settings_.accumulate == gpu::kAccumReproject && settings_.extra_spp > 0;
 
   // The pipelines first, while memory is free: a driver whose compiler runs out
   // of memory may crash rather than fail (lavapipe does).
   raytrace_ = create_raytrace_stage(ctx_, scene_, settings_);
-  if (acc)
-    accumulate_ = create_accumulate_stage(
-        ctx_, {settings_.accumulate, dbg, chain, colour_tests, extra, raytrace_.scene.large});
-  if (extra) extra_ = create_extra_stage(ctx_, raytrace_);
+  if (plan.accumulate)
+    accumulate_ = create_accumulate_stage(ctx_, {settings_.accumulate, plan.debug, plan.chain, colour_tests, plan.extra,
+                                                 raytrace_.scene.large, plan.denoise});
+  if (plan.extra) extra_ = create_extra_stage(ctx_, raytrace_);
+  if (plan.denoise) denoise_ = create_denoise_stage(ctx_, settings_);
   if (settings_.tonemap) tonemap_ = create_tonemap_stage(ctx_);
 
-  // Then the images and buffers of this size: added up and checked against
-  // the device's heaps and the host's memory before any is allocated. Where a
-  // frame does not use one (no chains, no debug outputs), a 1x1 stand-in keeps
-  // the descriptors valid.
-  struct ImagePlan {
-    vk::Image* image;
-    const char* name;
-    bool full;  // full size, else a 1x1 stand-in
-    VkFormat format;
-  };
-  struct BufferPlan {
-    vk::Buffer* buffer;
-    const char* name;
-    VkDeviceSize size;
-    VkBufferUsageFlags usage;
-    bool host;  // host-visible (read-back), else device-local
-  };
-  constexpr VkFormat kRgba32f = VK_FORMAT_R32G32B32A32_SFLOAT, kR32f = VK_FORMAT_R32_SFLOAT,
-                     kR32ui = VK_FORMAT_R32_UINT;
-  std::vector<ImagePlan> images = {{&target_, "the specular chain's target", chain, kRgba32f},
-                                   {&chain_, "the specular chain", chain, kR32ui}};
-  if (acc) {
-    // History stays fp32: at alpha 0.01 an fp16 running blend stalls (the
-    // increment falls below half an ulp) and biases the mean.
-    for (int i = 0; i < 2; ++i) {
-      images.push_back({&history_.colour[i], "the history colour", true, kRgba32f});
-      images.push_back({&history_.count[i], "the history count", true, kR32f});
-      images.push_back({&history_.chain[i], "the history chain", chain, kR32ui});
-      images.push_back({&history_.fast[i], "the short history", fast, kRgba32f});
-    }
-    images.push_back({&mask_, "the accumulate mask", true, kR32ui});
-    // Written only for the frame dump.
-    images.push_back({&debug_colour_, "the dump's history colour", dbg, kRgba32f});
-    images.push_back({&debug_distance_, "the dump's history distance", dbg, kR32f});
-    images.push_back({&debug_position_, "the dump's history position", dbg, kRgba32f});
-  }
-  if (settings_.tonemap) images.push_back({&ldr_, "the tonemapped image", true, VK_FORMAT_R8G8B8A8_UNORM});
-
-  const VkBufferUsageFlags dst = VK_BUFFER_USAGE_TRANSFER_DST_BIT;
-  const VkDeviceSize n = VkDeviceSize(w) * h;
-  std::vector<BufferPlan> buffers = {
-      {&raw_, "the raw colour", n * 16, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT, false},
-      // The extra-sample list: its header, then an entry for every pixel at most
-      // (a 1-entry stand-in without extra samples).
-      {&extra_list_, "the extra-sample list", sizeof(gpu::ExtraListHeader) + (extra ? n : 1) * 4 * sizeof(uint32_t),
-       VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT | dst, false},
-      {&readback_raw_, "the raw colour's read-back", n * 16, dst, true}};
-  if (acc) {
-    buffers.push_back({&readback_colour_, "the colour's read-back", n * 16, dst, true});
-    buffers.push_back({&readback_mask_, "the mask's read-back", n * 4, dst, true});
-    buffers.push_back({&readback_count_, "the count's read-back", n * 4, dst, true});
-  }
-  if (dbg) {
-    buffers.push_back({&readback_debug_colour_, "the dump's colour read-back", n * 16, dst, true});
-    buffers.push_back({&readback_debug_distance_, "the dump's distance read-back", n * 4, dst, true});
-    buffers.push_back({&readback_debug_position_, "the dump's position read-back", n * 16, dst, true});
-  }
-  if (settings_.tonemap) buffers.push_back({&readback_ldr_, "the tonemapped read-back", n * 4, dst, true});
-
-  vk::MemoryNeed need;
-  for (const auto& p : images)
-    need.device_local += (p.full ? n : 1) * vk::format_bytes(p.format);
-  for (const auto& b : buffers) (b.host ? need.host_visible : need.device_local) += b.size;
-  // A read-back frame's host copies (FrameImages: raw, distance, colour,
-  // count, mask, ldr; the dump's three more) and the outputs' own buffers.
-  need.host_copies = n * (dbg ? 112 : 64);
-  vk::check_memory(ctx_, need,
-                   "--size " + std::to_string(w) + "x" + std::to_string(h) + " (accumulate " +
-                       (!acc ? "none" : settings_.accumulate == gpu::kAccumReproject ? "reproject" : "plain") + ")");
-  // Listed as they are made: the layout change below and destroy_size_dependent
-  // walk these lists, so a resource is named in one place.
-  for (const auto& p : images) {
-    sized_images_.push_back(p.image);
-    *p.image = vk::create_storage_image(ctx_, p.full ? w : 1, p.full ? h : 1, p.format, p.name);
-  }
-  for (const auto& b : buffers) {
-    sized_buffers_.push_back(b.buffer);
-    *b.buffer = b.host ? vk::create_host_buffer(ctx_, b.size, b.usage, b.name)
-                       : vk::create_device_buffer(ctx_, b.size, b.usage, b.name);
-  }
+  // Then the images and buffers of this size (checked against memory first).
+  const std::string mode = std::string("accumulate ") +
+                           (!plan.accumulate ? "none"
+                            : settings_.accumulate == gpu::kAccumReproject ? "reproject" : "plain") +
+                           (plan.denoise ? ", denoise svgf" : "");
+  create_frame_resources(ctx_, res_, settings_.width, settings_.height, plan, mode);
 
   std::vector<VkBuffer> uniform_buffers;
   for (auto& slot : slots_) uniform_buffers.push_back(slot.uniforms.buffer);
-  write_raytrace_sets(ctx_, raytrace_, descriptor_pool_, uniform_buffers, raw_, target_, chain_);
-  if (acc)
+  write_raytrace_sets(ctx_, raytrace_, descriptor_pool_, uniform_buffers, res_.raw, res_.target, res_.chain,
+                      res_.denoise.guide);
+  if (plan.accumulate)
     write_accumulate_sets(ctx_, accumulate_, descriptor_pool_, uniform_buffers,
-                          {&raw_, &history_, &mask_, &debug_colour_, &debug_distance_, &debug_position_,
-                           &raytrace_.scene, &target_, &chain_, &extra_list_});
-  if (extra)
-    write_extra_sets(ctx_, extra_, descriptor_pool_, uniform_buffers, raytrace_, extra_list_, history_, mask_);
+                          {&res_.raw, &res_.history, &res_.mask, &res_.debug_colour, &res_.debug_distance,
+                           &res_.debug_position, &raytrace_.scene, &res_.target, &res_.chain, &res_.extra_list,
+                           &res_.denoise.guide});
+  if (plan.extra)
+    write_extra_sets(ctx_, extra_, descriptor_pool_, uniform_buffers, raytrace_, res_.extra_list, res_.history,
+                     res_.mask);
+  if (plan.denoise) write_denoise_sets(ctx_, denoise_, descriptor_pool_, uniform_buffers, res_.history);
   if (settings_.tonemap) {
     // Parity p writes history[1 - p]; without accumulation the raw colour.
-    TonemapInputs inputs = {{acc ? &history_.colour[1] : &target_, acc ? &history_.colour[0] : &target_}, &raw_};
-    write_tonemap_sets(ctx_, tonemap_, descriptor_pool_, uniform_buffers, inputs, ldr_);
+    const bool acc = plan.accumulate;
+    TonemapInputs inputs = {{acc ? &res_.history.colour[1] : &res_.target, acc ? &res_.history.colour[0] : &res_.target},
+                            &res_.raw, &res_.denoise.denoised};
+    write_tonemap_sets(ctx_, tonemap_, descriptor_pool_, uniform_buffers, inputs, res_.ldr);
   }
 
   // Every image moves from UNDEFINED to GENERAL once, here; the compute stages
@@ -249,7 +168,7 @@ void Renderer::create_size_dependent() {
   begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
   VK_CHECK(vkBeginCommandBuffer(cmd, &begin));
   std::vector<vk::ImageBarrier> init;
-  for (const vk::Image* img : sized_images_)
+  for (const vk::Image* img : res_.images)
     init.push_back({img->image, VK_PIPELINE_STAGE_2_NONE, VK_ACCESS_2_NONE, kCompute, kRead | kWrite,
                     VK_IMAGE_LAYOUT_UNDEFINED, kGeneral});
   vk::image_barriers(ctx_, cmd, init.data(), uint32_t(init.size()));
@@ -267,12 +186,9 @@ void Renderer::destroy_size_dependent() {
   destroy(ctx_, extra_);
   destroy(ctx_, tonemap_);
   destroy(ctx_, accumulate_);
+  destroy(ctx_, denoise_);
   destroy(ctx_, raytrace_);
-  // In reverse order of creation.
-  for (auto b = sized_buffers_.rbegin(); b != sized_buffers_.rend(); ++b) vk::destroy(ctx_, **b);
-  for (auto img = sized_images_.rbegin(); img != sized_images_.rend(); ++img) vk::destroy(ctx_, **img);
-  sized_buffers_.clear();
-  sized_images_.clear();
+  destroy_frame_resources(ctx_, res_);
   if (descriptor_pool_) vkResetDescriptorPool(ctx_.device, descriptor_pool_, 0);
 }
 
@@ -318,13 +234,13 @@ void Renderer::set_spp(uint32_t spp) {
   resize(settings_.width, settings_.height);
 }
 
-void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool dump, bool still, bool extra,
-                            const PresentHook* present) {
+void Renderer::record_frame(Slot& slot, uint32_t slot_index, const FrameRecipe& recipe) {
   VkCommandBuffer cmd = slot.cmd;
   const uint32_t w = settings_.width, h = settings_.height;
   const bool acc = accumulating();
   const uint32_t p = parity_;  // (the tonemap input index 2 is the raw colour)
-  const vk::Image& hist_out = history_.colour[1 - p];
+  const HistoryImages& hist = res_.history;
+  const vk::Image& hist_out = hist.colour[1 - p];
   VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
   begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
   VK_CHECK(vkBeginCommandBuffer(cmd, &begin));
@@ -333,10 +249,10 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
 
   // Raytrace overwrites colour and distance, which the previous frame's
   // accumulate, tonemap and copies read.
-  vk::ImageBarrier before_raytrace[] = {before_write(target_), before_write(chain_)};
+  vk::ImageBarrier before_raytrace[] = {before_write(res_.target), before_write(res_.chain)};
   vk::image_barriers(ctx_, cmd, before_raytrace, 2);
-  // The raw colour buffer, likewise (read by the previous frame's accumulate,
-  // tonemap or copy): a memory barrier, as it is the one buffer the stages share.
+  // The raw colour and guide buffers, likewise (read by the previous frame's
+  // accumulate, denoise, tonemap or copy): a memory barrier, as buffers carry no layout.
   vk::memory_barrier(ctx_, cmd, kCompute | kCopy, kRead | kWrite | kCopyRead, kCompute, kWrite);
   vk::begin_stage(ctx_, cmd, slot.timer, kStageRaytrace);
   record_raytrace(ctx_, cmd, raytrace_, slot_index, w, h);
@@ -350,97 +266,130 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, bool readback, bool
                        kCompute | VK_PIPELINE_STAGE_2_HOST_BIT,
                        VK_ACCESS_2_HOST_READ_BIT | VK_ACCESS_2_SHADER_STORAGE_READ_BIT | VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT);
 
-  // Accumulate, or tonemap without it, reads the raw colour raytrace wrote.
+  // Accumulate, or tonemap without it, reads the raw colour (and the guide) raytrace wrote.
   vk::memory_barrier(ctx_, cmd, kCompute, kWrite, kCompute, kRead);
   if (acc) {
     // Accumulate reads this frame's colour, distance and chain and the history
     // the previous frame's accumulate wrote; it overwrites the other history
     // set, the mask and the debug images, which earlier frames read.
     vk::ImageBarrier before_accumulate[] = {
-        before_read(target_),            before_read(chain_),
-        before_read(history_.colour[p]), before_read(history_.count[p]),
-        before_read(history_.chain[p]),  before_read(history_.fast[p]),
-        before_write(hist_out),          before_write(history_.count[1 - p]),
-        before_write(history_.chain[1 - p]), before_write(history_.fast[1 - p]),
-        before_write(mask_),             before_write(debug_colour_),
-        before_write(debug_distance_),   before_write(debug_position_),
+        before_read(res_.target),         before_read(res_.chain),
+        before_read(hist.colour[p]),      before_read(hist.count[p]),
+        before_read(hist.chain[p]),       before_read(hist.fast[p]),
+        before_read(hist.features[p]),    before_write(hist_out),
+        before_write(hist.count[1 - p]),  before_write(hist.chain[1 - p]),
+        before_write(hist.fast[1 - p]),   before_write(hist.features[1 - p]),
+        before_write(res_.mask),          before_write(res_.debug_colour),
+        before_write(res_.debug_distance), before_write(res_.debug_position),
     };
-    vk::image_barriers(ctx_, cmd, before_accumulate, 14);
-    if (extra) {
+    vk::image_barriers(ctx_, cmd, before_accumulate, 16);
+    if (recipe.extra) {
       // The extra-sample list starts empty: the previous frame's extra stage
       // has read it (as its dispatch's arguments and in the shader) before it
       // is reset, and accumulate appends to it after.
       vk::memory_barrier(ctx_, cmd, kCompute | kIndirect, kRead | kIndirectRead, kTransfer,
                          VK_ACCESS_2_TRANSFER_WRITE_BIT);
       const gpu::ExtraListHeader empty{0, 1, 1, 0, 0, 0, 0, 0};
-      vkCmdUpdateBuffer(cmd, extra_list_.buffer, 0, sizeof(empty), &empty);
+      vkCmdUpdateBuffer(cmd, res_.extra_list.buffer, 0, sizeof(empty), &empty);
       vk::memory_barrier(ctx_, cmd, kTransfer, VK_ACCESS_2_TRANSFER_WRITE_BIT, kCompute, kRead | kWrite);
     }
     vk::begin_stage(ctx_, cmd, slot.timer, kStageAccumulate);
-    const AccumulateOutputs outputs = dump ? kAccumWithDebug : readback ? kAccumWithMask : kAccumHistoryOnly;
-    record_accumulate(cmd, accumulate_, slot_index, p, still, outputs, w, h);
+    const AccumulateOutputs outputs =
+        recipe.dump ? kAccumWithDebug : recipe.readback ? kAccumWithMask : kAccumHistoryOnly;
+    record_accumulate(cmd, accumulate_, slot_index, p, recipe.still, outputs, w, h);
     vk::end_stage(ctx_, cmd, slot.timer, kStageAccumulate);
     slot.recorded[kStageAccumulate] = true;
 
-    if (extra) {
+    if (recipe.extra) {
       // The extra stage reads the list accumulate wrote (the header as its
       // dispatch's arguments) and reads and writes the history colour, count
       // and mask accumulate wrote: one memory barrier covers them all (no
       // layout changes).
       vk::memory_barrier(ctx_, cmd, kCompute, kWrite, kCompute | kIndirect, kRead | kWrite | kIndirectRead);
       vk::begin_stage(ctx_, cmd, slot.timer, kStageExtra);
-      record_extra(cmd, extra_, slot_index, p, extra_list_, readback);
+      record_extra(cmd, extra_, slot_index, p, res_.extra_list, recipe.readback);
       vk::end_stage(ctx_, cmd, slot.timer, kStageExtra);
       slot.recorded[kStageExtra] = true;
+    }
+
+    if (recipe.denoise) {
+      // Denoise reads the history colour, count and features accumulate (and
+      // the extra stage) wrote; with feedback its first pass writes the colour
+      // back. Its buffers were last read by the previous frame (ordered by the
+      // barrier before raytrace), and the guide written by raytrace (the
+      // barrier before accumulate).
+      vk::ImageBarrier before_denoise[] = {
+          {hist_out.image, kCompute, kWrite, kCompute, kRead | kWrite, kGeneral, kGeneral},
+          before_read(hist.count[1 - p]),
+          before_read(hist.features[1 - p]),
+      };
+      vk::image_barriers(ctx_, cmd, before_denoise, 3);
+      vk::begin_stage(ctx_, cmd, slot.timer, kStageDenoise);
+      record_denoise(ctx_, cmd, denoise_, slot_index, p, res_.denoise, w, h);
+      vk::end_stage(ctx_, cmd, slot.timer, kStageDenoise);
+      slot.recorded[kStageDenoise] = true;
     }
   }
 
   if (settings_.tonemap) {
-    // Tonemap reads the accumulated colour (or the raw colour, made visible
-    // above) and overwrites the rgba8 image, which the previous frame's copy
-    // or presentation read.
-    vk::ImageBarrier before_tonemap[] = {before_write(ldr_), before_read(hist_out)};
+    // Tonemap reads the accumulated colour (or the raw or denoised colour,
+    // made visible above) and overwrites the rgba8 image, which the previous
+    // frame's copy or presentation read.
+    vk::ImageBarrier before_tonemap[] = {before_write(res_.ldr), before_read(hist_out)};
     vk::image_barriers(ctx_, cmd, before_tonemap, acc ? 2 : 1);
     vk::begin_stage(ctx_, cmd, slot.timer, kStageTonemap);
-    record_tonemap(cmd, tonemap_, slot_index, acc ? p : kTonemapRaw, w, h);
+    const uint32_t input = recipe.denoise ? kTonemapDenoised : acc ? p : kTonemapRaw;
+    record_tonemap(cmd, tonemap_, slot_index, input, w, h);
     vk::end_stage(ctx_, cmd, slot.timer, kStageTonemap);
     slot.recorded[kStageTonemap] = true;
   }
 
-  if (readback) {
-    // The copies read what the stages wrote, in the copy layout; afterwards
-    // the images return to GENERAL for the next frame's shaders.
-    std::vector<std::pair<const vk::Image*, const vk::Buffer*>> copies;
-    if (acc) {
-      copies.push_back({&hist_out, &readback_colour_});
-      copies.push_back({&mask_, &readback_mask_});
-      copies.push_back({&history_.count[1 - p], &readback_count_});
-      readback_dump_ = dump && settings_.debug_outputs;
-      if (readback_dump_) {
-        copies.push_back({&debug_colour_, &readback_debug_colour_});
-        copies.push_back({&debug_distance_, &readback_debug_distance_});
-        copies.push_back({&debug_position_, &readback_debug_position_});
-      }
-    }
-    if (settings_.tonemap) copies.push_back({&ldr_, &readback_ldr_});
-    std::vector<vk::ImageBarrier> to_copy, to_general;
-    for (const auto& [img, buf] : copies) {
-      to_copy.push_back({img->image, kCompute, kWrite, kCopy, kCopyRead, kGeneral, kCopySrc});
-      to_general.push_back({img->image, kCopy, kCopyRead, kCompute, kRead | kWrite, kCopySrc, kGeneral});
-    }
-    vk::image_barriers(ctx_, cmd, to_copy.data(), uint32_t(to_copy.size()));
-    // The raw colour buffer: raytrace's writes before the copy reads them.
-    vk::memory_barrier(ctx_, cmd, kCompute, kWrite, kCopy, kCopyRead);
-    VkBufferCopy whole{0, 0, raw_.size};
-    vkCmdCopyBuffer(cmd, raw_.buffer, readback_raw_.buffer, 1, &whole);
-    for (const auto& [img, buf] : copies) copy_image_to_buffer(cmd, *img, *buf);
-    vk::image_barriers(ctx_, cmd, to_general.data(), uint32_t(to_general.size()));
-    // The host reads the buffers once the frame's fence has signalled.
-    vk::memory_barrier(ctx_, cmd, kCopy, VK_ACCESS_2_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_2_HOST_BIT,
-                       VK_ACCESS_2_HOST_READ_BIT);
-  }
-  if (present && settings_.tonemap) present->record(cmd, ldr_);
+  if (recipe.readback) record_readback(cmd, recipe);
+  if (recipe.present && settings_.tonemap) recipe.present->record(cmd, res_.ldr);
   VK_CHECK(vkEndCommandBuffer(cmd));
+}
+
+void Renderer::record_readback(VkCommandBuffer cmd, const FrameRecipe& recipe) {
+  // The copies read what the stages wrote, in the copy layout; afterwards
+  // the images return to GENERAL for the next frame's shaders.
+  const uint32_t p = parity_;
+  std::vector<std::pair<const vk::Image*, const vk::Buffer*>> copies;
+  std::vector<std::pair<const vk::Buffer*, const vk::Buffer*>> buffer_copies = {{&res_.raw, &res_.readback_raw}};
+  if (accumulating()) {
+    copies.push_back({&res_.history.colour[1 - p], &res_.readback_colour});
+    copies.push_back({&res_.mask, &res_.readback_mask});
+    copies.push_back({&res_.history.count[1 - p], &res_.readback_count});
+    readback_dump_ = recipe.dump && settings_.debug_outputs;
+    if (readback_dump_) {
+      copies.push_back({&res_.debug_colour, &res_.readback_debug_colour});
+      copies.push_back({&res_.debug_distance, &res_.readback_debug_distance});
+      copies.push_back({&res_.debug_position, &res_.readback_debug_position});
+    }
+    readback_denoised_ = recipe.denoise;
+    if (recipe.denoise) {
+      buffer_copies.push_back({&res_.denoise.denoised, &res_.readback_denoised});
+      buffer_copies.push_back({&res_.denoise.guide, &res_.readback_guide});
+    }
+  }
+  if (settings_.tonemap) copies.push_back({&res_.ldr, &res_.readback_ldr});
+  std::vector<vk::ImageBarrier> to_copy, to_general;
+  for (const auto& [img, buf] : copies) {
+    to_copy.push_back({img->image, kCompute, kWrite, kCopy, kCopyRead, kGeneral, kCopySrc});
+    to_general.push_back({img->image, kCopy, kCopyRead, kCompute, kRead | kWrite, kCopySrc, kGeneral});
+  }
+  vk::image_barriers(ctx_, cmd, to_copy.data(), uint32_t(to_copy.size()));
+  // The buffers (the raw colour, the denoised colour and the guide): the
+  // shaders' writes before the copies read them.
+  vk::memory_barrier(ctx_, cmd, kCompute, kWrite, kCopy, kCopyRead);
+  for (const auto& [from, to] : buffer_copies) {
+    VkBufferCopy whole{0, 0, from->size};
+    vkCmdCopyBuffer(cmd, from->buffer, to->buffer, 1, &whole);
+  }
+  for (const auto& [img, buf] : copies) copy_image_to_buffer(cmd, *img, *buf);
+  vk::image_barriers(ctx_, cmd, to_general.data(), uint32_t(to_general.size()));
+  // The host reads the buffers once the frame's fence has signalled.
+  vk::memory_barrier(ctx_, cmd, kCopy, VK_ACCESS_2_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_2_HOST_BIT,
+                     VK_ACCESS_2_HOST_READ_BIT);
 }
 
 FrameStats Renderer::wait(Slot& slot) {
@@ -508,8 +457,14 @@ void Renderer::submit_frame(const CameraPose& pose, uint32_t frame_index, bool r
   slot.frame = frame_index;
   // Extra samples go to pixels that lose their history under a moving camera;
   // a reset (first frame, cut, resize) or a still camera takes none.
-  const bool extra = extra_.pipeline.pipeline && mode_ == gpu::kAccumReproject && u.history_valid && !still;
-  record_frame(slot, slot_index, readback, dump, still && u.history_valid, extra, present);
+  FrameRecipe recipe;
+  recipe.readback = readback;
+  recipe.dump = dump;
+  recipe.still = still && u.history_valid;
+  recipe.extra = extra_.pipeline.pipeline && mode_ == gpu::kAccumReproject && u.history_valid && !still;
+  recipe.denoise = denoise_on_ && accumulating();
+  recipe.present = present;
+  record_frame(slot, slot_index, recipe);
 
   VkCommandBufferSubmitInfo cb{VK_STRUCTURE_TYPE_COMMAND_BUFFER_SUBMIT_INFO};
   cb.commandBuffer = slot.cmd;
@@ -572,43 +527,21 @@ std::vector<FrameStats> Renderer::take_finished() {
 
 FrameImages Renderer::read_back() const {
   try {
-    return copy_back();
+    FrameImages img = copy_frame_images(res_, accumulating(), readback_dump_);
+    if (!readback_denoised_) {  // a frame without the denoise stage (the window's toggle): its output is the history
+      if (!img.accumulated.empty()) img.colour.swap(img.accumulated);
+      img.accumulated.clear();
+      img.variance.clear();
+      img.albedo.clear();
+      img.normal.clear();
+      img.guide_depth.clear();
+    }
+    return img;
   } catch (const std::bad_alloc&) {
     throw TransientError("out of host memory copying frame " + std::to_string(last_stats_.frame) +
                          "'s images to the host (" + std::to_string(settings_.width) + "x" +
                          std::to_string(settings_.height) + ")");
   }
-}
-
-FrameImages Renderer::copy_back() const {
-  FrameImages out;
-  out.width = settings_.width;
-  out.height = settings_.height;
-  const size_t n = size_t(out.width) * out.height;
-  copy_out(readback_raw_, out.raw, 4 * n);
-  // The raw colour's alpha is the first-hit distance, negated where the pixel
-  // has a specular chain (shared.h); the raw output is an opaque image.
-  out.distance.resize(n);
-  for (size_t i = 0; i < n; ++i) {
-    out.distance[i] = std::abs(out.raw[4 * i + 3]);
-    out.raw[4 * i + 3] = 1.0f;
-  }
-  if (accumulating()) {
-    copy_out(readback_colour_, out.colour, 4 * n);
-    // The history keeps its distance in alpha; the output is an opaque image.
-    for (size_t i = 0; i < n; ++i) out.colour[4 * i + 3] = 1.0f;
-    copy_out(readback_mask_, out.mask, n);
-    copy_out(readback_count_, out.count, n);
-    if (readback_dump_) {  // only a dump frame copied them: otherwise they are stale
-      copy_out(readback_debug_colour_, out.history, 4 * n);
-      copy_out(readback_debug_distance_, out.history_distance, n);
-      copy_out(readback_debug_position_, out.history_position, 4 * n);
-    }
-  } else {
-    out.colour = out.raw;
-  }
-  if (settings_.tonemap) copy_out(readback_ldr_, out.ldr, 4 * n);
-  return out;
 }
 
 }  // namespace ag

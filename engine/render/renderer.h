@@ -1,8 +1,9 @@
-// renderer.h: owns the storage images that flow between the stages, the frame
-// slots (command buffer, fence, uniforms, timestamps) and records one frame:
-// raytrace, then reprojection-accumulate, then tonemap, with the barriers
-// between them written out in order in record_frame. History images persist
-// from frame to frame and are ping-ponged, never copied.
+// renderer.h: owns the stages, the frame slots (command buffer, fence,
+// uniforms, timestamps) and the images and buffers of one size
+// (frame_resources.h), and records one frame: raytrace, then
+// reprojection-accumulate (and the extra stage), then denoise, then tonemap,
+// with the barriers between them written out in order in record_frame.
+// History images persist from frame to frame and are ping-ponged, never copied.
 #pragma once
 
 #include <vulkan/vulkan.h>
@@ -15,7 +16,9 @@
 
 #include "camera/camera.h"
 #include "render/accumulate_stage.h"
+#include "render/denoise_stage.h"
 #include "render/extra_stage.h"
+#include "render/frame_resources.h"
 #include "render/raytrace_stage.h"
 #include "render/settings.h"
 #include "render/tonemap_stage.h"
@@ -33,23 +36,12 @@ class Context;
 // GPU milliseconds per stage of one finished frame; negative = not recorded.
 struct FrameStats {
   uint32_t frame = 0;
-  std::array<double, kStageCount> stage_ms{-1.0, -1.0, -1.0, -1.0};
-};
-
-// Host copies of a frame's images (row-major, top row first).
-struct FrameImages {
-  uint32_t frame = 0;
-  uint32_t width = 0, height = 0;
-  std::vector<float> raw;         // rgba32f: this frame's raytraced colour
-  std::vector<float> distance;    // first-hit distance, +inf for the sky
-  std::vector<float> colour;      // rgba32f: the output (accumulated, or raw without accumulation), alpha 1
-  std::vector<float> count;       // frames accumulated per pixel (empty without accumulation)
-  std::vector<uint8_t> ldr;       // rgba8 sRGB (empty when tonemap is off)
-  std::vector<uint32_t> mask;     // kMask* bits (empty without accumulation)
-  std::vector<float> history;     // rgba32f reprojected history (debug outputs only)
-  std::vector<float> history_distance;  // its distance (debug outputs only)
-  std::vector<float> history_position;  // rgba32f: xy where it was fetched in the old image, z chain-solver
-                                        // iterations, w its residual; -1 where not reprojected (debug outputs only)
+  std::array<double, kStageCount> stage_ms = unrecorded();
+  static std::array<double, kStageCount> unrecorded() {
+    std::array<double, kStageCount> a;
+    a.fill(-1.0);
+    return a;
+  }
 };
 
 // What presentation adds to a frame (the window): the submit waits for the
@@ -59,6 +51,16 @@ struct PresentHook {
   VkSemaphore wait = VK_NULL_HANDLE;    // signalled by vkAcquireNextImageKHR
   VkSemaphore signal = VK_NULL_HANDLE;  // waited for by vkQueuePresentKHR
   std::function<void(VkCommandBuffer cmd, const vk::Image& ldr)> record;
+};
+
+// What one frame records, decided by submit_frame.
+struct FrameRecipe {
+  bool readback = false;  // copy the frame's images to host memory
+  bool dump = false;      // and the reprojected history (the frame dump)
+  bool still = false;     // the camera did not move and the history holds: the plain accumulate pipeline
+  bool extra = false;     // the extra-sample stage
+  bool denoise = false;   // the denoise stage
+  const PresentHook* present = nullptr;
 };
 
 // Frame f's offset of sample 0 inside every pixel (FrameUniforms.jitter).
@@ -88,6 +90,9 @@ class Renderer {
   void set_accumulate(uint32_t mode);
   uint32_t accumulate() const { return mode_; }
   void set_alpha(float alpha) { settings_.alpha = alpha; }
+  // The denoise stage on or off from now on (on only if the renderer was made with it).
+  void set_denoise(bool on) { denoise_on_ = on && denoise_.passes > 0; }
+  bool denoise() const { return denoise_on_; }
   // Samples per pixel is compiled into the raytrace pipeline: this rebuilds
   // the size-dependent state like resize() does.
   void set_spp(uint32_t spp);
@@ -114,7 +119,7 @@ class Renderer {
   // The scene as the shaders read it: its layout, the BVH's size and build time.
   const SceneBuffers& scene_buffers() const { return raytrace_.scene; }
   // The image the tonemap writes (rgba8), for presentation.
-  const vk::Image& ldr_image() const { return ldr_; }
+  const vk::Image& ldr_image() const { return res_.ldr; }
 
  private:
   struct Slot {
@@ -130,10 +135,9 @@ class Renderer {
   void create();  // the constructor's work: the pools, the frame slots, then create_size_dependent
   void create_size_dependent();
   void destroy_size_dependent();
-  FrameImages copy_back() const;
   void release();  // everything the renderer made (the destructor, or a constructor that failed)
-  void record_frame(Slot& slot, uint32_t slot_index, bool readback, bool dump, bool still, bool extra,
-                    const PresentHook* present);
+  void record_frame(Slot& slot, uint32_t slot_index, const FrameRecipe& recipe);
+  void record_readback(VkCommandBuffer cmd, const FrameRecipe& recipe);
   FrameStats wait(Slot& slot);
   bool accumulating() const { return mode_ != 0; }
 
@@ -149,6 +153,7 @@ class Renderer {
   std::vector<FrameStats> finished_;
 
   bool readback_dump_ = false;  // the last read-back frame also copied the debug images
+  bool readback_denoised_ = false;  // and the denoised colour
   uint32_t mode_ = 0;  // this frame's accumulation (<= settings_.accumulate)
   // History state: parity_ is the history image the next frame reads.
   uint32_t parity_ = 0;
@@ -156,24 +161,14 @@ class Renderer {
   std::optional<CameraPose> previous_pose_;
   std::optional<uint32_t> previous_frame_;
 
-  // The size-dependent images and buffers below, in the order they were made.
-  std::vector<vk::Image*> sized_images_;
-  std::vector<vk::Buffer*> sized_buffers_;
-  vk::Buffer extra_list_;  // shared.h ExtraListHeader and its entries (a stand-in without extra samples)
-  vk::Buffer raw_;      // raytrace output, vec4 a pixel: rgb colour, a first-hit distance (shared.h kRtBindingColour)
-  HistoryImages history_;
-  vk::Image mask_;      // r32ui, accumulate output
-  vk::Image debug_colour_, debug_distance_, debug_position_;  // reprojected history (1x1 unless debug outputs)
-  vk::Image target_;    // rgba32f, raytrace output: the specular chain's target (1x1 without chains)
-  vk::Image chain_;     // r32ui, raytrace output: the specular chain (1x1 without chains)
-  vk::Image ldr_;       // rgba8, tonemap output
-  vk::Buffer readback_raw_, readback_colour_, readback_ldr_, readback_mask_, readback_count_;
-  vk::Buffer readback_debug_colour_, readback_debug_distance_, readback_debug_position_;
+  FrameResources res_;  // the images and buffers of this size
+  bool denoise_on_ = false;
 
   RaytraceStage raytrace_;
   AccumulateStage accumulate_;
   ExtraStage extra_;  // only with extra samples (RenderSettings::extra_spp)
   TonemapStage tonemap_;
+  DenoiseStage denoise_;  // only with RenderSettings::denoise
 };
 
 }  // namespace ag

@@ -45,12 +45,30 @@ struct RenderSettings {
   // A history of which only part of the footprint matched is kept when its
   // luma and that of the pixel's fresh samples agree within this factor.
   float extra_agree = 1.5f;
+  // The denoise stage (denoise_stage.h, docs/denoise.md): shared.h
+  // kDenoiseOff or kDenoiseSvgf, after accumulate (and the extra stage),
+  // before tonemap. Needs accumulation (the history's moments).
+  uint32_t denoise = 0;
+  uint32_t denoise_passes = 4;        // a-trous passes, steps 1, 2, 4, ... (1..kDenoiseMaxPasses)
+  float denoise_sigma_luma = 4.0f;    // the luminance test's width, in standard deviations of the mean
+  float denoise_sigma_normal = 128.0f;// the normal test's exponent
+  float denoise_sigma_depth = 1.0f;   // the depth test's width, in depth gradients
+  float denoise_firefly_k = 3.0f;     // the firefly clamp: neighbours' mean + k sigma (0: off)
+  bool denoise_feedback = false;      // the first a-trous pass's output replaces the colour history (SVGF)
 };
 
-// In the order of their indices, not of the frame (extra runs between accumulate and tonemap).
-enum Stage : uint32_t { kStageRaytrace = 0, kStageAccumulate = 1, kStageTonemap = 2, kStageExtra = 3, kStageCount = 4 };
+// In the order of their indices, not of the frame (extra and denoise run
+// between accumulate and tonemap, in that order).
+enum Stage : uint32_t {
+  kStageRaytrace = 0,
+  kStageAccumulate = 1,
+  kStageTonemap = 2,
+  kStageExtra = 3,
+  kStageDenoise = 4,
+  kStageCount = 5
+};
 inline const char* stage_name(uint32_t s) {
-  static const char* names[] = {"raytrace", "accumulate", "tonemap", "extra"};
+  static const char* names[] = {"raytrace", "accumulate", "tonemap", "extra", "denoise"};
   return s < kStageCount ? names[s] : "?";
 }
 
