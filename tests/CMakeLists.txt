@@ -27,6 +27,11 @@ afterglow_test(test_bvh)
 # Synchronization validation does not follow accesses through device addresses.
 gtest_discover_tests(test_bvh TEST_PREFIX "validation." TEST_FILTER "Bvh.BothLayouts*:Bvh.CoverSceneRenders" DISCOVERY_TIMEOUT 60
   PROPERTIES TIMEOUT 300 ENVIRONMENT "AFTERGLOW_TEST_VALIDATION=1")
+afterglow_test(test_denoise)
+# The denoise stage's barriers and buffers under synchronization validation (its
+# buffers are read through their addresses, which the layer does not follow).
+gtest_discover_tests(test_denoise TEST_PREFIX "validation." DISCOVERY_TIMEOUT 60
+  PROPERTIES TIMEOUT 300 ENVIRONMENT "AFTERGLOW_TEST_VALIDATION=1")
 afterglow_test(test_scene_loader)
 afterglow_test(test_cli)
 afterglow_test(test_failures)

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "cli_fixture.h"
+#include "io/image_io.h"
 
 namespace fs = std::filesystem;
 
@@ -80,6 +81,28 @@ TEST_F(View, KeysSwitchModesAndSettings) {
   ASSERT_EQ(r.code, 0) << r.out << r.err;
   EXPECT_NE(r.out.find("2 spp, reproject"), std::string::npos) << r.out;
   EXPECT_EQ(r.err.find("validation"), std::string::npos) << r.err;
+}
+
+TEST_F(View, DenoiseIsOnByDefaultAndNTogglesItUnderValidation) {
+  // On at the start (the window's default), N turns it off and on again
+  // while the camera moves; F9's dump then carries the denoised colour.
+  std::string script = write("denoise.txt", "4 key N\n8 key N\n12 key F9\n16 key N\n18 quit\n");
+  Result r = view(kScene + " --size 96x54 --validation --camera-path orbit:1 --script " + script + " --out " +
+                  path("shots"));
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("reproject, denoise off"), std::string::npos) << r.out;  // toggled three times
+  EXPECT_EQ(r.err.find("validation"), std::string::npos) << r.err;
+  bool dumped = false;
+  for (const auto& e : fs::directory_iterator(path("shots")))
+    if (e.path().string().find("dump.exr") != std::string::npos) {
+      uint32_t w = 0, h = 0;
+      std::vector<float> d = ag::io::read_exr_channel(e.path().string(), "denoised.R", w, h);
+      dumped = w == 96 && h == 54 && !d.empty();
+    }
+  EXPECT_TRUE(dumped) << "no frame dump with a denoised layer in " << path("shots");
+  Result off = view(kScene + " --size 64x36 --max-frames 5 --denoise off");
+  ASSERT_EQ(off.code, 0) << off.err;
+  EXPECT_NE(off.out.find("denoise off"), std::string::npos) << off.out;
 }
 
 TEST_F(View, RenderDocFlagWithoutRenderDocGoesOn) {

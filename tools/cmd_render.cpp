@@ -66,11 +66,13 @@ void write_frame_log(const std::string& path, const vk::Context& ctx, const Job&
                       {"raytrace_ms", st.stage_ms[kStageRaytrace]},
                       {"accumulate_ms", st.stage_ms[kStageAccumulate]},
                       {"tonemap_ms", st.stage_ms[kStageTonemap]},
-                      {"extra_ms", st.stage_ms[kStageExtra]}});
+                      {"extra_ms", st.stage_ms[kStageExtra]},
+                      {"denoise_ms", st.stage_ms[kStageDenoise]}});
   nlohmann::json root = {{"device", ctx.properties.deviceName}, {"driver", ctx.driver_info},
                          {"size", {job.settings.width, job.settings.height}},
                          {"spp", job.settings.spp},
                          {"accumulate", accumulate_name(job.settings.accumulate)},
+                         {"denoise", denoise_name(job.settings.denoise)},
                          {"frames", frames}};
   io::write_atomically(path, [&](const std::string& temp) {
     std::ofstream f(temp);

@@ -47,7 +47,7 @@ const char* kHelp =
     "Afterglow viewer controls:\n"
     "  right mouse button held: look      W A S D: fly   Q E: down, up   scroll: speed\n"
     "  1 / 2 / 3: accumulate none / plain / reproject     + / -: spp     [ / ]: alpha\n"
-    "  R: reset history   P: pause   F12: screenshot (PNG + EXR)   F9: frame dump (EXR layers)\n"
+    "  N: denoise (svgf) on / off   R: reset history   P: pause   F12: screenshot (PNG + EXR)   F9: frame dump (EXR layers)\n"
     "  C: start / stop capturing the camera path   H: this help   Esc: quit\n";
 
 // Timed input for tests and demos: "FRAME ACTION [ARGS]" per line.
@@ -121,6 +121,8 @@ int run_view(ViewCommand& c) {
   RenderSettings s = job.settings;
   const uint32_t start_mode = c.flags.accumulate.empty() ? gpu::kAccumReproject : s.accumulate;
   s.accumulate = gpu::kAccumReproject;  // resources for every mode; the keys switch
+  const bool start_denoise = s.denoise != gpu::kDenoiseOff;
+  s.denoise = gpu::kDenoiseSvgf;  // its resources too: N switches it
   s.tonemap = true;
   s.debug_outputs = true;  // F9
   VkPresentModeKHR present_mode = present::parse_present_mode(c.present);
@@ -141,6 +143,7 @@ int run_view(ViewCommand& c) {
   s.height = sc.extent.height;
   Renderer renderer(ctx, job.scene, s);
   renderer.set_accumulate(start_mode);
+  renderer.set_denoise(start_denoise);
 
 #ifdef AFTERGLOW_HAS_RENDERDOC
   RENDERDOC_API_1_1_2* rdoc = nullptr;
@@ -199,6 +202,7 @@ int run_view(ViewCommand& c) {
         break;
       }
       case GLFW_KEY_R: renderer.reset_history(); break;
+      case GLFW_KEY_N: renderer.set_denoise(!renderer.denoise()); break;
       case GLFW_KEY_P: paused = !paused; break;
       case GLFW_KEY_F12: shot = true; break;
       case GLFW_KEY_F9: dump = true; break;
@@ -379,11 +383,12 @@ int run_view(ViewCommand& c) {
       for (const auto& x : renderer.take_finished()) st = x;
       char title[256];
       std::snprintf(title, sizeof(title),
-                    "Afterglow  %.1f fps | raytrace %.2f ms  accumulate %.2f ms  tonemap %.2f ms | %u spp | %s | "
-                    "alpha %s",
+                    "Afterglow  %.1f fps | raytrace %.2f ms  accumulate %.2f ms  denoise %.2f ms  tonemap %.2f ms | "
+                    "%u spp | %s | alpha %s | denoise %s",
                     frames_since_title / since, st.stage_ms[kStageRaytrace], std::max(0.0, st.stage_ms[kStageAccumulate]),
-                    st.stage_ms[kStageTonemap], renderer.settings().spp, accumulate_name(renderer.accumulate()),
-                    fmt_alpha(renderer.settings().alpha).c_str());
+                    std::max(0.0, st.stage_ms[kStageDenoise]), st.stage_ms[kStageTonemap], renderer.settings().spp,
+                    accumulate_name(renderer.accumulate()), fmt_alpha(renderer.settings().alpha).c_str(),
+                    renderer.denoise() ? "svgf" : "off");
       window.set_title(title);
       t_title = now;
       frames_since_title = 0;
@@ -397,9 +402,9 @@ int run_view(ViewCommand& c) {
   }
   auto t_end = std::chrono::steady_clock::now();
   double secs = std::chrono::duration<double>(t_end - t_start).count();
-  std::printf("viewed %u frames in %.2f s: %.1f fps at %ux%u, %u spp, %s\n", rendered, secs, rendered / secs,
-              renderer.settings().width, renderer.settings().height, renderer.settings().spp,
-              accumulate_name(renderer.accumulate()));
+  std::printf("viewed %u frames in %.2f s: %.1f fps at %ux%u, %u spp, %s, denoise %s\n", rendered, secs,
+              rendered / secs, renderer.settings().width, renderer.settings().height, renderer.settings().spp,
+              accumulate_name(renderer.accumulate()), renderer.denoise() ? "svgf" : "off");
   if (rendered > kStartupFrames + 1) {
     // Frames kStartupFrames+1 .. rendered, from the start of the first of them
     // to the device's end of the last (finish() above waited for it).
@@ -422,6 +427,7 @@ void add_view_command(CLI::App& app, std::function<int()>& action) {
   auto c = std::make_shared<ViewCommand>();
   CLI::App* cmd = app.add_subcommand("view", "render a scene in a window, interactively (H for the controls)");
   add_render_flags(cmd, c->flags);
+  c->flags.denoise = "svgf";  // the window's default: a moving camera at 1 spp looks converged
   cmd->add_option("--present", c->present, "present mode: fifo (default), mailbox or immediate");
   cmd->add_option("--script", c->script, "timed input: lines of 'FRAME ACTION [ARGS]' (docs/viewer.md)");
   cmd->add_option("--out", c->out_dir, "folder for screenshots and frame dumps (default out)");

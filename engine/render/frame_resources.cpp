@@ -95,7 +95,7 @@ void create_frame_resources(const vk::Context& ctx, FrameResources& r, uint32_t 
       {&r.extra_list, "the extra-sample list",
        sizeof(gpu::ExtraListHeader) + (plan.extra ? n : 1) * 4 * sizeof(uint32_t),
        storage | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT | dst, false},
-      {&r.denoise.guide, "the denoise guide", dn_n * 16, addressed | src, false},
+      {&r.denoise.guide, "the denoise guide", dn_n * 16, addressed | src | dst, false},
       {&r.denoise.aux, "the denoise stage's per-pixel data", dn_n * 16, addressed, false},
       {&r.denoise.geometry, "the denoise stage's normals and depths", dn_n * 16, addressed, false},
       {&r.denoise.illum[0], "the denoise stage's illumination", dn_n * 16, addressed, false},
