@@ -9,6 +9,11 @@ averages in blocks of 8x8 pixels: the difference is what the clamp takes away
 relative block difference for each k.
 
     python3 tools/clamp_bias.py --ks 2,4,8,16
+    python3 tools/clamp_bias.py --denoise --ks 1,2,3,4   # the denoise stage's firefly clamp (--denoise-firefly-k)
+
+With --denoise both sides run --denoise svgf, without the stage's firefly
+clamp (k 0) and with it (--denoise-firefly-k k): the difference is what that
+clamp takes away.
 """
 import argparse
 import os
@@ -21,14 +26,15 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import report  # noqa: E402
 
 
-def average(engine, scene, size, frames, warmup, variant, k, path):
+def average(engine, scene, size, frames, warmup, variant, k, path, denoise_k=None):
     out = os.path.join(engine.work, "seq")
     os.makedirs(out, exist_ok=True)
     for f in os.listdir(out):
         os.remove(os.path.join(out, f))
     engine.run(["render", scene, "--camera-path", path, "--frames", str(frames), "--size", size, "--spp", "1",
                 "--accumulate", "reproject", "--alpha", "0.1", "--reproject", variant, "--clamp-k", str(k),
-                "--seed", "3", "--out", os.path.join(out, "f_%04d.exr")])
+                "--seed", "3", "--out", os.path.join(out, "f_%04d.exr")] +
+               ([] if denoise_k is None else ["--denoise", "svgf", "--denoise-firefly-k", str(denoise_k)]))
     return np.mean([report.read_exr(os.path.join(out, "f_%04d.exr" % i))[0] for i in range(warmup, frames)], axis=0)
 
 
@@ -47,16 +53,20 @@ def main():
     ap.add_argument("--warmup", type=int, default=40)
     ap.add_argument("--path", default="truck:0.0002")
     ap.add_argument("--ks", default="2,4,8,16")
+    ap.add_argument("--denoise", action="store_true", help="the denoise stage's firefly clamp instead")
     a = ap.parse_args()
     engine = report.Engine(a.bin, tempfile.mkdtemp(), tempfile.mkdtemp(prefix="afterglow-bias-"))
     scene = os.path.join(report.ROOT, "scenes", a.scene + ".json")
-    base = blocks(average(engine, scene, a.size, a.frames, a.warmup, "chain", 8, a.path))
+    base = blocks(average(engine, scene, a.size, a.frames, a.warmup, "chain", 8, a.path, 0 if a.denoise else None))
     print(f"{a.scene}, {a.size}, 1 spp, alpha 0.1, camera {a.path}, mean of frames {a.warmup}-{a.frames - 1}, "
           f"8x8 blocks\n")
     print("| k | worst block: clamp / no clamp - 1 | mean over blocks | blocks beyond 1 % |")
     print("|---:|---:|---:|---:|")
     for k in a.ks.split(","):
-        m = blocks(average(engine, scene, a.size, a.frames, a.warmup, "chain+clamp", float(k), a.path))
+        if a.denoise:
+            m = blocks(average(engine, scene, a.size, a.frames, a.warmup, "chain", 8, a.path, float(k)))
+        else:
+            m = blocks(average(engine, scene, a.size, a.frames, a.warmup, "chain+clamp", float(k), a.path))
         rel = m / np.maximum(base, 1e-6) - 1
         print(f"| {k} | {rel.min() * 100:+.2f} % | {rel.mean() * 100:+.3f} % | {(np.abs(rel) > 0.01).sum()} of {rel.size} |",
               flush=True)

@@ -50,9 +50,8 @@ def read_layers(path):
     def rgb(prefix, names="RGB"):
         if prefix == "" and "RGB" in out:
             return out["RGB"]
-        key = prefix + "." + names if prefix else names
-        if key in out:
-            return out[key]
+        if prefix in out and out[prefix].ndim == 3:  # the package groups a layer's R, G, B
+            return out[prefix]
         return np.stack([out[(prefix + "." if prefix else "") + c] for c in names], -1)
     return {"svgf": rgb(""), "off": rgb("accumulated"), "raw": rgb("raw"), "albedo": rgb("albedo"),
             "normal": rgb("normal", "XYZ")}

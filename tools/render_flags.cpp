@@ -56,7 +56,7 @@ void add_render_flags(CLI::App* cmd, RenderFlags& f) {
                   "svgf: the luminance test's width in standard deviations of the pixel's mean (default 4)");
   cmd->add_option("--denoise-firefly-k", f.denoise_firefly_k,
                   "svgf: where the history is short, a pixel's luminance at most its neighbours' mean + k sigma "
-                  "(default 3; 0: no clamp)");
+                  "(default 2; 0: no clamp)");
   cmd->add_option("--denoise-feedback", f.denoise_feedback,
                   "svgf: on: the first a-trous pass's output replaces the colour history, as SVGF does; off (default)");
   cmd->add_flag("--debug-inject-nonfinite", f.inject_nonfinite,

@@ -53,7 +53,7 @@ struct RenderSettings {
   float denoise_sigma_luma = 4.0f;    // the luminance test's width, in standard deviations of the mean
   float denoise_sigma_normal = 128.0f;// the normal test's exponent
   float denoise_sigma_depth = 1.0f;   // the depth test's width, in depth gradients
-  float denoise_firefly_k = 3.0f;     // the firefly clamp: neighbours' mean + k sigma (0: off)
+  float denoise_firefly_k = 2.0f;     // the firefly clamp: neighbours' mean + k sigma (0: off)
   bool denoise_feedback = false;      // the first a-trous pass's output replaces the colour history (SVGF)
 };
 
