@@ -34,7 +34,8 @@ float mean_factor(float n) {
 
 // Each invocation does kDenoisePixelsPerInvocation pixels of a row: lavapipe
 // pays a fixed cost per invocation. Past the right edge the last column is
-// done again (the same values).
+// done again (the same values). (The a-trous pass has a main of its own.)
+#ifndef DENOISE_OWN_MAIN
 void denoise_pixel(ivec2 pix);
 void main() {
   uint y = gl_GlobalInvocationID.y;
@@ -43,3 +44,4 @@ void main() {
   [[unroll]] for (uint k = 0u; k < kDenoisePixelsPerInvocation; ++k)
     denoise_pixel(ivec2(min(x0 + k, u.width - 1u), y));
 }
+#endif

@@ -9,9 +9,15 @@
 // weights), for the next pass's test. The last pass multiplies the albedo back
 // and writes the output; with kSpecDnFeedback the first pass's output also
 // replaces the colour history (SVGF's choice, measured in docs/denoise.md).
+//
+// An invocation filters a quad of four pixels step apart, whose taps make a
+// 4x4 grid at that spacing: 16 loads for four pixels instead of 36. On
+// llvmpipe each load at a per-lane address is a gather, which is most of the
+// pass's cost (docs/performance.md).
 #extension GL_GOOGLE_include_directive : require
 #extension GL_EXT_control_flow_attributes : require
 
+#define DENOISE_OWN_MAIN
 #include "shared.h"
 #include "guide.glsl"
 #include "denoise.glsl"
@@ -28,56 +34,81 @@ float normal_weight(float c) {
   return c;
 }
 
-void denoise_pixel(ivec2 pix) {
-  uint i = pixel_index(pix);
+void main() {
   ivec2 size = ivec2(u.width, u.height);
   int step = int(pc.step);
-  vec4 centre = src_buffer().v[i];
-  vec4 geo_c = geometry_buffer().v[i];
-  uvec4 aux = aux_buffer().v[i];
-  vec2 grad = unpackHalf2x16(aux.x) * (pc.params.z * float(step));
-  float l_c = luma(centre.rgb);
-  // Where the variance is 0 only the same luminance passes (a constant
-  // region, or the centre alone).
-  float inv_l = 1.0 / (pc.params.x * sqrt(max(centre.a, 0.0)) + 1e-10);
-  // The depth test's scale along each of the four directions of the taps
-  // (x, y and the diagonals), once a pixel rather than once a tap. The sky's
-  // depth is huge (prepare), so it passes only with the sky.
-  float eps_z = 2e-3 * geo_c.w;
-  vec4 inv_z = 1.0 / (abs(vec4(grad.x, grad.y, grad.x + grad.y, grad.x - grad.y)) + eps_z);
-  // The taps' rows and columns, clamped into the image (a tap outside gets no weight).
-  ivec3 cols = clamp(pix.x + ivec3(-step, 0, step), 0, size.x - 1);
-  ivec3 rows = clamp(pix.y + ivec3(-step, 0, step), 0, size.y - 1) * size.x;
-  bvec3 col_in = equal(cols, pix.x + ivec3(-step, 0, step));
-  bvec3 row_in = equal(rows, (pix.y + ivec3(-step, 0, step)) * size.x);
+  // Quads: blocks of 2 step x 2 step pixels hold step x step quads each; quad
+  // (qx, qy) is the block's phase (qx % step, qy % step), its pixels that
+  // corner and the corner plus step in x, in y and in both.
+  ivec2 qid = ivec2(gl_GlobalInvocationID.xy);
+  ivec2 base = (qid / step) * (2 * step) + qid % step;
+  if (base.x >= size.x || base.y >= size.y) return;
+
+  // The four centres (component q: pixel base + step * (q & 1, q >> 1)).
+  vec4 l_c, inv_l, z_c, nx, ny, nz, ok;
+  vec4 gx, gy;  // the depth gradient, times sigma_depth and the step
+  vec4 eps_z;
+  [[unroll]] for (int q = 0; q < 4; ++q) {
+    ivec2 p = base + step * ivec2(q & 1, q >> 1);
+    ok[q] = all(lessThan(p, size)) ? 1.0 : 0.0;
+    uint i = pixel_index(min(p, size - 1));
+    vec4 centre = src_buffer().v[i];
+    vec4 geo = geometry_buffer().v[i];
+    vec2 g = unpackHalf2x16(aux_buffer().v[i].x) * (pc.params.z * float(step));
+    l_c[q] = luma(centre.rgb);
+    // Where the variance is 0 only the same luminance passes (a constant
+    // region, or the centre alone).
+    inv_l[q] = 1.0 / (pc.params.x * sqrt(max(centre.a, 0.0)) + 1e-10);
+    z_c[q] = geo.w;
+    nx[q] = geo.x;
+    ny[q] = geo.y;
+    nz[q] = geo.z;
+    gx[q] = g.x;
+    gy[q] = g.y;
+    // The sky's depth is huge (prepare), so it passes only with the sky.
+    eps_z[q] = 2e-3 * geo.w;
+  }
+  vec4 sum_r = vec4(0.0), sum_g = vec4(0.0), sum_b = vec4(0.0), sum_w = vec4(0.0), sum_v = vec4(0.0);
   const float kernel[3] = float[3](0.25, 0.5, 0.25);
-  vec3 sum = vec3(0.0);
-  float sum_w = 0.0, sum_v = 0.0;
-  // One loop, no arrays: llvmpipe writes a private array lane by lane.
-  [[unroll]] for (int k = 0; k < 9; ++k) {
-    int cx = k % 3, cy = k / 3;
-    uint j = uint(rows[cy] + cols[cx]);
+  // The 4x4 taps; each is one of the 3x3 taps of up to four of the centres.
+  [[unroll]] for (int k = 0; k < 16; ++k) {
+    int tx = k & 3, ty = k >> 2;
+    ivec2 t_xy = base + step * ivec2(tx - 1, ty - 1);
+    bool inside = all(greaterThanEqual(t_xy, ivec2(0))) && all(lessThan(t_xy, size));
+    uint j = pixel_index(clamp(t_xy, ivec2(0), size - 1));
     vec4 t = src_buffer().v[j];
     vec4 geo = geometry_buffer().v[j];
-    // Which of inv_z's directions: x, y, the diagonal (+1, +1) or (+1, -1).
-    int dir = cy == 1 ? 0 : cx == 1 ? 1 : cx == cy ? 2 : 3;
-    // Depth against the centre's gradient along the offset and luminance
-    // against the centre's standard deviation, in one exp; then the normal.
-    float e = abs(geo_c.w - geo.w) * inv_z[dir] + abs(l_c - luma(t.rgb)) * inv_l;
-    float w = exp(-e) * normal_weight(dot(geo_c.xyz, geo.xyz));
-    w = k == 4 ? 1.0 : w;
-    w = col_in[cx] && row_in[cy] ? w * (kernel[cx] * kernel[cy]) : 0.0;
-    sum += w * t.rgb;
-    sum_w += w;
-    sum_v += w * w * t.a;
+    float l_t = luma(t.rgb);
+    [[unroll]] for (int q = 0; q < 4; ++q) {
+      int cx = tx - (q & 1), cy = ty - (q >> 1);  // the tap's place in centre q's 3x3
+      if (cx < 0 || cx > 2 || cy < 0 || cy > 2) continue;  // known once unrolled
+      // Depth against the centre's gradient along the offset and luminance
+      // against the centre's standard deviation, in one exp; then the normal.
+      float along = abs(float(cx - 1) * gx[q] + float(cy - 1) * gy[q]);
+      float e = abs(z_c[q] - geo.w) / (along + eps_z[q]) + abs(l_c[q] - l_t) * inv_l[q];
+      float w = exp(-e) * normal_weight(nx[q] * geo.x + ny[q] * geo.y + nz[q] * geo.z);
+      w = cx == 1 && cy == 1 ? 1.0 : w;
+      w = inside ? w * (kernel[cx] * kernel[cy]) : 0.0;
+      sum_r[q] += w * t.r;
+      sum_g[q] += w * t.g;
+      sum_b[q] += w * t.b;
+      sum_w[q] += w;
+      sum_v[q] += w * w * t.a;
+    }
   }
-  vec3 illum = sum / sum_w;
-  float var = sum_v / (sum_w * sum_w);
-  vec3 albedo = vec3(unpackHalf2x16(aux.y), unpackHalf2x16(aux.z).x);
-  if (kLast != 0u) {
-    denoised_buffer().v[i].rgb = illum * albedo;
-  } else {
-    dst_buffer().v[i] = vec4(illum, var);
+  [[unroll]] for (int q = 0; q < 4; ++q) {
+    if (ok[q] == 0.0) continue;
+    ivec2 p = base + step * ivec2(q & 1, q >> 1);
+    uint i = pixel_index(p);
+    vec3 illum = vec3(sum_r[q], sum_g[q], sum_b[q]) / sum_w[q];
+    float var = sum_v[q] / (sum_w[q] * sum_w[q]);
+    uvec4 aux = aux_buffer().v[i];
+    vec3 albedo = vec3(unpackHalf2x16(aux.y), unpackHalf2x16(aux.z).x);
+    if (kLast != 0u) {
+      denoised_buffer().v[i].rgb = illum * albedo;
+    } else {
+      dst_buffer().v[i] = vec4(illum, var);
+    }
+    if (kFeedback != 0u && pc.pass == 0u) imageStore(history, p, vec4(illum * albedo, imageLoad(history, p).a));
   }
-  if (kFeedback != 0u && pc.pass == 0u) imageStore(history, pix, vec4(illum * albedo, imageLoad(history, pix).a));
 }

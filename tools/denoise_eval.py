@@ -232,8 +232,13 @@ def edges(a, engine, emit):
                 xs = np.where(cls[y0, : w // 2] == 1)[0]
                 x_edge = xs.max()
                 cases.append(("sphere / sky", slice(y0 - 1, y0 + 2), slice(x_edge - 6, x_edge + 7)))
-            # The checker edge down the middle, near the bottom.
-            cases.append(("checker", slice(h - 24, h - 21), slice(w // 2 - 7, w // 2 + 7)))
+            # The checker edge down the middle, near the bottom (found in the reference: the camera
+            # may have moved it): the strongest step in the middle half of the row.
+            ys = slice(h - 24, h - 21)
+            row = lum["reference"][ys].mean(0)
+            mid = np.arange(w // 4, 3 * w // 4)
+            x_step = int(mid[np.argmax(np.abs(row[mid + 1] - row[mid]))])
+            cases.append(("checker", ys, slice(x_step - 6, x_step + 8)))
             for name, ys, xs in cases:
                 prof = {k: v[ys, xs].mean(0) for k, v in lum.items()}
                 r = prof["reference"]

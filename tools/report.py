@@ -720,6 +720,12 @@ def write_markdown(a, summary, recovery, device, total, engine, figures):
     L.append("\n## What the numbers say\n")
     L.extend(answers)
     L.append("")
+    # The denoise stage's section comes from tools/denoise_eval.py (its own references and frames),
+    # kept beside the report's figures, so that a regenerated report keeps it.
+    denoise = os.path.join(os.path.dirname(a.docs), "results", "denoise.md")
+    if not a.quick and os.path.exists(denoise):
+        with open(denoise) as f:
+            L.append(f.read())
     with open(a.docs + ".tmp", "w") as f:
         f.write("\n".join(L) + "\n")
     os.replace(a.docs + ".tmp", a.docs)

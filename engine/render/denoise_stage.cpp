@@ -65,11 +65,19 @@ void record_denoise(const vk::Context& ctx, VkCommandBuffer cmd, const DenoiseSt
   pc.guide_aux = glm::uvec4(split(b.guide.address), split(b.aux.address));
   pc.denoised = glm::uvec4(split(b.denoised.address), split(b.geometry.address));
   pc.params = st.params;
+  // Prepare and variance: a row of kDenoisePixelsPerInvocation pixels an
+  // invocation; a-trous: a quad of pixels step apart (denoise_atrous.comp),
+  // blocks of 2 step x 2 step pixels holding step x step quads each.
   auto dispatch = [&](const vk::ComputePipeline& p, const vk::Buffer* src, const vk::Buffer& dst) {
     pc.src_dst = glm::uvec4(split(src ? src->address : 0), split(dst.address));
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, p.pipeline);
     vkCmdPushConstants(cmd, p.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(pc), &pc);
-    vk::dispatch_2d(cmd, p, set, width, height, gpu::kTileX * gpu::kDenoisePixelsPerInvocation, gpu::kTileY);
+    if (pc.step == 0) {
+      vk::dispatch_2d(cmd, p, set, width, height, gpu::kTileX * gpu::kDenoisePixelsPerInvocation, gpu::kTileY);
+    } else {
+      const uint32_t s = pc.step, quads_x = (width + 2 * s - 1) / (2 * s) * s, quads_y = (height + 2 * s - 1) / (2 * s) * s;
+      vk::dispatch_2d(cmd, p, set, quads_x, quads_y, gpu::kTileX, gpu::kTileY);
+    }
     // The next pass reads what this one wrote (at other pixels), and
     // overwrites what the pass before read: read and write after write and read.
     vk::memory_barrier(ctx, cmd, kCompute, kRead | kWrite, kCompute, kRead | kWrite);
