@@ -432,5 +432,32 @@ TEST(Denoise, OffIsTheAccumulatedColourAndOnChangesIt) {
   EXPECT_GT(rel_mse(on, off), 1e-4);  // and the filter did something at 1 spp in motion
 }
 
+TEST(Denoise, OffRecordsNoDenoiseDispatchAndOnDoes) {
+  Scene scene = parse_scene(R"({
+    "camera": {"position": [0, 1, 4], "look_at": [0, 0.5, 0], "vfov": 40},
+    "materials": {"g": {"diffuse": {"albedo": [0.5, 0.5, 0.5]}}},
+    "objects": [{"type": "plane", "normal": [0, 1, 0], "offset": 0, "material": "g"}],
+    "sky": {"type": "constant", "radiance": [1, 1, 1]}})",
+                            "ground.json");
+  for (uint32_t denoise : {gpu::kDenoiseOff, gpu::kDenoiseSvgf}) {
+    RenderSettings s = make_settings(32, 18, 1, 4, gpu::kAccumReproject);
+    s.denoise = denoise;
+    Renderer r(context(), scene, s);
+    r.submit_frame(pose_from(scene.camera), 0, false);
+    r.submit_frame(pose_from(scene.camera), 1, true);
+    const FrameStats st = r.finish();
+    if (denoise == gpu::kDenoiseOff) {
+      EXPECT_LT(st.stage_ms[kStageDenoise], 0.0) << "off: not recorded";
+      EXPECT_TRUE(r.read_back().accumulated.empty());
+    } else {
+      EXPECT_GE(st.stage_ms[kStageDenoise], 0.0) << "svgf: recorded";
+      r.set_denoise(false);  // the window's toggle: the next frame records none
+      r.submit_frame(pose_from(scene.camera), 2, true);
+      EXPECT_LT(r.finish().stage_ms[kStageDenoise], 0.0);
+      EXPECT_TRUE(r.read_back().accumulated.empty());
+    }
+  }
+}
+
 }  // namespace
 }  // namespace ag::test
