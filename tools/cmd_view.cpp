@@ -306,7 +306,8 @@ int run_view(ViewCommand& c) {
       renderer.reset_history();
       const RenderSettings& cur = renderer.settings();
       capture_settings = {cur.width, cur.height, cur.spp, cur.max_depth, cur.seed, true,
-                          accumulate_name(renderer.accumulate()), fmt_alpha(cur.alpha), cur.exposure, true};
+                          accumulate_name(renderer.accumulate()), fmt_alpha(cur.alpha), cur.exposure, true,
+                          renderer.denoise() ? "svgf" : "off"};
       std::printf("capturing to %s\n", c.capture_file.c_str());
     }
 

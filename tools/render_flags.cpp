@@ -161,7 +161,10 @@ Job make_job(const RenderFlags& f) {
   } else if (job.path.kind == CameraPath::Kind::kFile) {
     job.frames = uint32_t(job.path.poses.size());
   }
-  s.denoise = parse_denoise("--denoise", f.denoise);
+  if (!f.denoise.empty())
+    s.denoise = parse_denoise("--denoise", f.denoise);
+  else if (!rec.denoise.empty())
+    s.denoise = parse_denoise(f.camera_path + ": settings.denoise", rec.denoise);
   if (!f.accumulate.empty())
     s.accumulate = parse_accumulate("--accumulate", f.accumulate);
   else if (!rec.accumulate.empty())

@@ -36,7 +36,7 @@ struct RenderFlags {
   float extra_budget = RenderSettings{}.extra_budget;
   float extra_agree = RenderSettings{}.extra_agree;
   std::string tile_order = "spread";
-  std::string denoise = "off";  // the window's default is svgf (cmd_view.cpp)
+  std::string denoise;  // "" = default: a capture's recorded value, else off (the window's default is svgf)
   uint32_t denoise_passes = RenderSettings{}.denoise_passes;
   float denoise_sigma_luma = RenderSettings{}.denoise_sigma_luma;
   float denoise_firefly_k = RenderSettings{}.denoise_firefly_k;

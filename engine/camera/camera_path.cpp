@@ -61,6 +61,10 @@ CameraPath::Recorded read_settings(const json& j, const std::string& path) {
       throw InputError(path + ": settings.alpha: must be \"auto\" or a number in (0, 1], as a string or a number");
     r.alpha = j["alpha"].is_string() ? j["alpha"].get<std::string>() : j["alpha"].dump();
   }
+  if (j.contains("denoise")) {
+    if (!j["denoise"].is_string()) throw InputError(path + ": settings.denoise: must be a string");
+    r.denoise = j["denoise"].get<std::string>();
+  }
   if (j.contains("exposure")) {
     if (!j["exposure"].is_number() || !(std::fabs(j["exposure"].get<double>()) <= 64.0))
       throw InputError(path + ": settings.exposure: must be a number of stops in [-64, 64]");
@@ -219,6 +223,7 @@ void write_camera_path(const std::string& path, const std::vector<CameraPose>& p
                         {"accumulate", settings->accumulate},
                         {"alpha", settings->alpha},
                         {"exposure", settings->exposure}};
+    if (!settings->denoise.empty()) root["settings"]["denoise"] = settings->denoise;
   }
   io::write_atomically(path, [&](const std::string& temp) {
     std::ofstream out(temp);

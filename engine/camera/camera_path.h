@@ -29,6 +29,7 @@ struct CameraPath {
     std::string accumulate, alpha;
     float exposure = 0;
     bool has_exposure = false;
+    std::string denoise;  // "off" or "svgf" (checked by the flags' parser); empty: not recorded
   } recorded;
 
   CameraPose pose(const CameraPose& base, uint32_t frame) const;
