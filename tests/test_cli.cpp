@@ -290,6 +290,24 @@ TEST_F(Cli, BadFrameRangeFlags) {
   expect_bad_input("render " + scene + " --frames 12 --preroll 3 --out " + path("f_%02d.exr"), {"--preroll"});
 }
 
+TEST_F(Cli, BadDenoiseFlags) {
+  std::string scene = write("scene.json", kScene);
+  const std::string out = " --out " + path("o.png");
+  expect_bad_input("render " + scene + " --denoise bogus" + out, {"--denoise", "bogus"});
+  expect_bad_input("render " + scene + " --denoise svgf --accumulate none" + out, {"--denoise", "--accumulate"});
+  expect_bad_input("render " + scene + " --denoise svgf --denoise-passes 0" + out, {"--denoise-passes"});
+  expect_bad_input("render " + scene + " --denoise svgf --denoise-passes 9" + out, {"--denoise-passes"});
+  expect_bad_input("render " + scene + " --denoise svgf --denoise-sigma-luma 0" + out, {"--denoise-sigma-luma"});
+  expect_bad_input("render " + scene + " --denoise svgf --denoise-firefly-k -1" + out, {"--denoise-firefly-k"});
+  expect_bad_input("render " + scene + " --denoise svgf --denoise-feedback maybe" + out, {"--denoise-feedback"});
+  expect_bad_input("bench " + scene + " --accumulate reproject --denoise off,nlm", {"--denoise", "nlm"});
+  // A capture's recorded denoise is checked like the flag, naming the file's field.
+  std::string cap = write("scene-cap.json", R"({"format": "afterglow-camera-path", "version": 1,
+    "frames": [{"position": [0, 1, 4], "look_at": [0, 0.5, 0], "up": [0, 1, 0], "vfov": 40}],
+    "settings": {"denoise": "blur"}})");
+  expect_bad_input("render " + scene + " --camera-path " + cap + out, {"scene-cap.json", "settings.denoise"});
+}
+
 TEST_F(Cli, BadCameraPathFiles) {
   std::string scene = write("scene.json", kScene);
   const char* pose = R"({"position": [0, 1, 4], "look_at": [0, 0.5, 0], "up": [0, 1, 0], "vfov": 40})";
