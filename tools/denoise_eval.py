@@ -171,8 +171,8 @@ def write_strip(folder, scene, path, frame, ref, cand):
 def still(a, engine, emit):
     """A still camera after N frames: svgf's relMSE against off's (the filter must leave a converged image alone)."""
     emit(f"\n### A still camera after {a.still} frames: {a.size}, 1 spp, references {a.ref_spp} spp\n")
-    emit("| scene | alpha | off relMSE | svgf relMSE | svgf / off |")
-    emit("|---|---|---:|---:|---:|")
+    emit("| scene | alpha | off relMSE | svgf relMSE | svgf / off | the filter's change (relMSE of svgf against off) |")
+    emit("|---|---|---:|---:|---:|---:|")
     for scene_name in a.scenes.split(","):
         scene_path = os.path.join(report.ROOT, "scenes", scene_name + ".json")
         scene = json.load(open(scene_path))
@@ -186,7 +186,8 @@ def still(a, engine, emit):
             img = read_layers(out)
             e_off = report.metrics(img["off"], ref, None)[0]
             e_svgf = report.metrics(img["svgf"], ref, None)[0]
-            emit(f"| {scene_name} | {alpha} | {e_off:.4g} | {e_svgf:.4g} | {e_svgf / e_off:.3f}x |")
+            change = report.metrics(img["svgf"], img["off"], None)[0]
+            emit(f"| {scene_name} | {alpha} | {e_off:.4g} | {e_svgf:.4g} | {e_svgf / e_off:.3f}x | {change:.4g} |")
 
 
 def edge_width(profile, lo, hi):
