@@ -122,9 +122,10 @@ void create_frame_resources(const vk::Context& ctx, FrameResources& r, uint32_t 
   for (const auto& p : images) need.device_local += (p.full ? n : 1) * vk::format_bytes(p.format);
   for (const auto& b : buffers) (b.host ? need.host_visible : need.device_local) += b.size;
   // A read-back frame's host copies (FrameImages: raw, distance, colour,
-  // count, mask, ldr; the dump's three more; the denoise stage's five) and
+  // count, mask, ldr; the dump's three more; the denoise stage's five and
+  // the guide's copy while it is unpacked, 64 bytes a pixel) and
   // the outputs' own buffers.
-  need.host_copies = n * ((dbg ? 112 : 64) + (dn ? 48 : 0));
+  need.host_copies = n * ((dbg ? 112 : 64) + (dn ? 64 : 0));
   vk::check_memory(ctx, need, "--size " + std::to_string(w) + "x" + std::to_string(h) + " (" + what + ")");
   // Listed as they are made: the layout change and destroy_frame_resources
   // walk these lists, so a resource is named in one place.
