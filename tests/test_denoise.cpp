@@ -270,6 +270,18 @@ std::vector<glm::vec3> twin(const Inputs& in, const RenderSettings& s) {
   return out;
 }
 
+// The scene of the tests through the renderer: a diffuse ground, a diffuse
+// and a mirror sphere (a specular chain), one light.
+const char* kRenderScene = R"({
+    "camera": {"position": [0, 1, 4], "look_at": [0, 0.5, 0], "vfov": 40},
+    "materials": {"g": {"diffuse": {"albedo": [0.5, 0.5, 0.5]}}, "r": {"diffuse": {"albedo": [0.7, 0.2, 0.2]}},
+                  "m": {"metal": {"albedo": [0.8, 0.8, 0.8]}}},
+    "objects": [{"type": "plane", "normal": [0, 1, 0], "offset": 0, "material": "g"},
+                {"type": "sphere", "center": [-0.6, 0.5, 0], "radius": 0.5, "material": "r"},
+                {"type": "sphere", "center": [0.6, 0.5, 0], "radius": 0.5, "material": "m"}],
+    "lights": [{"type": "sphere", "center": [0, 3, 1], "radius": 0.5, "radiance": [20, 20, 20]}],
+    "sky": {"type": "constant", "radiance": [0.1, 0.1, 0.1]}})";
+
 RenderSettings denoise_settings(uint32_t passes) {
   RenderSettings s;
   s.accumulate = gpu::kAccumReproject;
@@ -380,14 +392,7 @@ TEST(Denoise, PassesMatchTheirCpuTwin) {
 }
 
 TEST(Denoise, NonFiniteSamplesReachNeitherTheHistoryNorTheOutput) {
-  Scene scene = parse_scene(R"({
-    "camera": {"position": [0, 1, 4], "look_at": [0, 0.5, 0], "vfov": 40},
-    "materials": {"g": {"diffuse": {"albedo": [0.5, 0.5, 0.5]}}, "m": {"metal": {"albedo": [0.8, 0.8, 0.8]}}},
-    "objects": [{"type": "plane", "normal": [0, 1, 0], "offset": 0, "material": "g"},
-                {"type": "sphere", "center": [0, 0.5, 0], "radius": 0.5, "material": "m"}],
-    "lights": [{"type": "sphere", "center": [0, 3, 1], "radius": 0.5, "radiance": [20, 20, 20]}],
-    "sky": {"type": "constant", "radiance": [0.1, 0.1, 0.1]}})",
-                            "nonfinite.json");
+  Scene scene = parse_scene(kRenderScene, "render.json");
   RenderSettings s = make_settings(64, 36, 1, 8, gpu::kAccumReproject);
   s.denoise = gpu::kDenoiseSvgf;
   s.inject_nonfinite = true;
@@ -410,14 +415,7 @@ TEST(Denoise, NonFiniteSamplesReachNeitherTheHistoryNorTheOutput) {
 TEST(Denoise, OffIsTheAccumulatedColourAndOnChangesIt) {
   // The stage reads the history and writes only its own output: the history
   // a render with it holds is, byte for byte, what --denoise off outputs.
-  Scene scene = parse_scene(R"({
-    "camera": {"position": [0, 1, 4], "look_at": [0, 0.5, 0], "vfov": 40},
-    "materials": {"g": {"diffuse": {"albedo": [0.5, 0.5, 0.5]}}, "r": {"diffuse": {"albedo": [0.7, 0.2, 0.2]}}},
-    "objects": [{"type": "plane", "normal": [0, 1, 0], "offset": 0, "material": "g"},
-                {"type": "sphere", "center": [0, 0.5, 0], "radius": 0.5, "material": "r"}],
-    "lights": [{"type": "sphere", "center": [0, 3, 1], "radius": 0.5, "radiance": [20, 20, 20]}],
-    "sky": {"type": "constant", "radiance": [0.1, 0.1, 0.1]}})",
-                            "plain.json");
+  Scene scene = parse_scene(kRenderScene, "render.json");
   RenderSettings s = make_settings(64, 36, 1, 8, gpu::kAccumReproject);
   std::vector<float> off, on, accumulated;
   render_sequence(scene, s, parse_camera_path("truck:0.05"), 6, {5},

@@ -18,6 +18,7 @@ albedo and normal, and its time is taken per frame.
     python3 tools/denoise_eval.py --still 256     # a still camera: does the filter leave a converged image alone?
     python3 tools/denoise_eval.py --edges         # the 10-90 % width of hard edges (scenes/edge.json)
     python3 tools/denoise_eval.py --strips docs/results   # also an image strip per scene and path
+    python3 tools/denoise_eval.py --ref-noise --ref-spp 1024  # how far the references are from converged
 
 Prints Markdown tables; --md FILE also writes them there.
 """
@@ -249,6 +250,22 @@ def edges(a, engine, emit):
                      f"{wd['svgf'] - wd['reference']:+.2f} |")
 
 
+def ref_noise(a, engine, emit):
+    """The references' own noise: two of one pose (frame 42 of the first path) with different seeds."""
+    emit(f"\n### The references' noise: two {a.ref_spp}-spp references of one pose, other seeds\n")
+    emit("| scene | pose | relMSE between the two (each reference: about half) |")
+    emit("|---|---|---:|")
+    path = a.paths.split(",")[0]
+    for scene_name in a.scenes.split(","):
+        scene_path = os.path.join(report.ROOT, "scenes", scene_name + ".json")
+        scene = json.load(open(scene_path))
+        pose = report.path_pose(base_pose(scene), path, 42)
+        depth = scene.get("render", {}).get("max_depth", 8)
+        x = engine.reference(scene_path, pose, a.size, a.ref_spp, depth, 1000003, "on")
+        y = engine.reference(scene_path, pose, a.size, a.ref_spp, depth, 7, "on")
+        emit(f"| {scene_name} | {path} frame 42 | {report.metrics(x, y, None)[0]:.5f} |")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--bin", default=os.path.join(report.ROOT, "build", "afterglow"))
@@ -260,6 +277,7 @@ def main():
     ap.add_argument("--oidn", action="store_true", help="also Open Image Denoise (the pyoidn wheel)")
     ap.add_argument("--still", type=int, default=0, help="only the still-camera check, after this many frames")
     ap.add_argument("--edges", action="store_true", help="only the edge widths")
+    ap.add_argument("--ref-noise", action="store_true", help="only the references' own noise")
     ap.add_argument("--strips", default="", help="folder for one image strip a scene and path (reference | off | "
                     "svgf | OIDN raw) at the last frame")
     ap.add_argument("--extra", default="", help="more render arguments for every sequence")
@@ -277,6 +295,8 @@ def main():
         still(a, engine, emit)
     elif a.edges:
         edges(a, engine, emit)
+    elif a.ref_noise:
+        ref_noise(a, engine, emit)
     else:
         moving(a, engine, emit)
     if a.md:

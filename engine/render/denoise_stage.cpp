@@ -65,33 +65,33 @@ void record_denoise(const vk::Context& ctx, VkCommandBuffer cmd, const DenoiseSt
   pc.guide_aux = glm::uvec4(split(b.guide.address), split(b.aux.address));
   pc.denoised = glm::uvec4(split(b.denoised.address), split(b.geometry.address));
   pc.params = st.params;
-  // Prepare and variance: a row of kDenoisePixelsPerInvocation pixels an
-  // invocation; a-trous: a quad of pixels step apart (denoise_atrous.comp),
-  // blocks of 2 step x 2 step pixels holding step x step quads each.
-  auto dispatch = [&](const vk::ComputePipeline& p, const vk::Buffer* src, const vk::Buffer& dst) {
+  // Dispatches one pass over invocations_x x invocations_y invocations.
+  auto dispatch = [&](const vk::ComputePipeline& p, const vk::Buffer* src, const vk::Buffer& dst,
+                      uint32_t invocations_x, uint32_t invocations_y) {
     pc.src_dst = glm::uvec4(split(src ? src->address : 0), split(dst.address));
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, p.pipeline);
     vkCmdPushConstants(cmd, p.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(pc), &pc);
-    if (pc.step == 0) {
-      vk::dispatch_2d(cmd, p, set, width, height, gpu::kTileX * gpu::kDenoisePixelsPerInvocation, gpu::kTileY);
-    } else {
-      const uint32_t s = pc.step, quads_x = (width + 2 * s - 1) / (2 * s) * s, quads_y = (height + 2 * s - 1) / (2 * s) * s;
-      vk::dispatch_2d(cmd, p, set, quads_x, quads_y, gpu::kTileX, gpu::kTileY);
-    }
+    vk::dispatch_2d(cmd, p, set, invocations_x, invocations_y, gpu::kTileX, gpu::kTileY);
     // The next pass reads what this one wrote (at other pixels), and
     // overwrites what the pass before read: read and write after write and read.
     vk::memory_barrier(ctx, cmd, kCompute, kRead | kWrite, kCompute, kRead | kWrite);
   };
   // Prepare writes illum[0] and aux; variance illum[1] (and the output's
   // variance); a-trous pass k reads illum[(k + 1) % 2] and writes illum[k % 2],
-  // the last one the output.
-  dispatch(st.prepare, nullptr, b.illum[0]);
-  dispatch(st.variance, &b.illum[0], b.illum[1]);
+  // the last one the output. Prepare and variance take a row of
+  // kDenoisePixelsPerInvocation pixels an invocation; an a-trous invocation
+  // a quad of pixels step apart (denoise_atrous.comp): blocks of 2 step x 2
+  // step pixels hold step x step quads each.
+  const uint32_t rows = (width + gpu::kDenoisePixelsPerInvocation - 1) / gpu::kDenoisePixelsPerInvocation;
+  dispatch(st.prepare, nullptr, b.illum[0], rows, height);
+  dispatch(st.variance, &b.illum[0], b.illum[1], rows, height);
   for (uint32_t k = 0; k < st.passes; ++k) {
     const bool last = k + 1 == st.passes, fb = k == 0 && st.feedback;
-    pc.step = 1u << k;
+    const uint32_t s = 1u << k;
+    pc.step = s;
     pc.pass = k;
-    dispatch(st.atrous[last][fb], &b.illum[(k + 1) % 2], b.illum[k % 2]);
+    dispatch(st.atrous[last][fb], &b.illum[(k + 1) % 2], b.illum[k % 2], (width + 2 * s - 1) / (2 * s) * s,
+             (height + 2 * s - 1) / (2 * s) * s);
   }
 }
 

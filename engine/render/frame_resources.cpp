@@ -26,9 +26,8 @@ ResourcePlan plan_resources(const RenderSettings& s, bool chain) {
   p.accumulate = s.accumulate != 0;
   p.debug = p.accumulate && s.debug_outputs;
   p.chain = chain;
-  const uint32_t colour_tests =
-      s.accumulate == gpu::kAccumReproject ? s.reproject_flags & gpu::kReprojColourTests : 0u;
-  p.fast = (colour_tests & (gpu::kReprojClip | gpu::kReprojClamp)) != 0;
+  p.colour_tests = s.accumulate == gpu::kAccumReproject ? s.reproject_flags & gpu::kReprojColourTests : 0u;
+  p.fast = (p.colour_tests & (gpu::kReprojClip | gpu::kReprojClamp)) != 0;
   p.extra = s.accumulate == gpu::kAccumReproject && s.extra_spp > 0;
   p.tonemap = s.tonemap;
   p.denoise = p.accumulate && s.denoise != gpu::kDenoiseOff;
@@ -148,7 +147,7 @@ void destroy_frame_resources(const vk::Context& ctx, FrameResources& r) {
   r.images.clear();
 }
 
-FrameImages copy_frame_images(const FrameResources& r, bool accumulated, bool debug) {
+FrameImages copy_frame_images(const FrameResources& r, bool accumulated, bool debug, bool denoised) {
   FrameImages out;
   out.width = r.width;
   out.height = r.height;
@@ -172,7 +171,7 @@ FrameImages copy_frame_images(const FrameResources& r, bool accumulated, bool de
       copy_out(r.readback_debug_distance, out.history_distance, n);
       copy_out(r.readback_debug_position, out.history_position, 4 * n);
     }
-    if (r.plan.denoise) {
+    if (denoised) {
       // The output is the denoised colour; its alpha held the variance.
       out.accumulated.swap(out.colour);
       copy_out(r.readback_denoised, out.colour, 4 * n);

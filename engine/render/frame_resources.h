@@ -48,7 +48,8 @@ struct ResourcePlan {
   bool accumulate = false;  // the history, mask and their read-backs
   bool debug = false;       // the frame dump's reprojected history
   bool chain = false;       // the specular chains' images
-  bool fast = false;        // the short history (the colour tests)
+  uint32_t colour_tests = 0;  // shared.h kReprojClip | kReprojClamp | kReprojNeighbourhood (reproject only)
+  bool fast = false;        // the short history (clip or clamp)
   bool extra = false;       // the extra-sample list
   bool tonemap = false;     // the rgba8 image
   bool denoise = false;     // the denoise stage's buffers and the history's features
@@ -80,8 +81,10 @@ struct FrameResources {
 void create_frame_resources(const vk::Context& ctx, FrameResources& r, uint32_t width, uint32_t height,
                             const ResourcePlan& plan, const std::string& what);
 void destroy_frame_resources(const vk::Context& ctx, FrameResources& r);
-// The host copies of a frame whose read-back copies finished. debug: that
-// frame also copied the dump's images; accumulated: it accumulated.
-FrameImages copy_frame_images(const FrameResources& r, bool accumulated, bool debug);
+// The host copies of a frame whose read-back copies finished. accumulated:
+// it accumulated; debug: it also copied the dump's images; denoised: it ran
+// the denoise stage and copied its output and guide (the output is then the
+// denoised colour, and `accumulated` the history).
+FrameImages copy_frame_images(const FrameResources& r, bool accumulated, bool debug, bool denoised);
 
 }  // namespace ag

@@ -119,14 +119,12 @@ void Renderer::create() {
 void Renderer::create_size_dependent() {
   // Resources follow the mode the renderer was made with, so it can switch.
   const ResourcePlan plan = plan_resources(settings_, traces_chain(scene_, settings_));
-  const uint32_t colour_tests =
-      settings_.accumulate == gpu::kAccumReproject ? settings_.reproject_flags & gpu::kReprojColourTests : 0u;
 
   // The pipelines first, while memory is free: a driver whose compiler runs out
   // of memory may crash rather than fail (lavapipe does).
   raytrace_ = create_raytrace_stage(ctx_, scene_, settings_);
   if (plan.accumulate)
-    accumulate_ = create_accumulate_stage(ctx_, {settings_.accumulate, plan.debug, plan.chain, colour_tests, plan.extra,
+    accumulate_ = create_accumulate_stage(ctx_, {settings_.accumulate, plan.debug, plan.chain, plan.colour_tests, plan.extra,
                                                  raytrace_.scene.large, plan.denoise});
   if (plan.extra) extra_ = create_extra_stage(ctx_, raytrace_);
   if (plan.denoise) denoise_ = create_denoise_stage(ctx_, settings_);
@@ -527,16 +525,7 @@ std::vector<FrameStats> Renderer::take_finished() {
 
 FrameImages Renderer::read_back() const {
   try {
-    FrameImages img = copy_frame_images(res_, accumulating(), readback_dump_);
-    if (!readback_denoised_) {  // a frame without the denoise stage (the window's toggle): its output is the history
-      if (!img.accumulated.empty()) img.colour.swap(img.accumulated);
-      img.accumulated.clear();
-      img.variance.clear();
-      img.albedo.clear();
-      img.normal.clear();
-      img.guide_depth.clear();
-    }
-    return img;
+    return copy_frame_images(res_, accumulating(), readback_dump_, readback_denoised_);
   } catch (const std::bad_alloc&) {
     throw TransientError("out of host memory copying frame " + std::to_string(last_stats_.frame) +
                          "'s images to the host (" + std::to_string(settings_.width) + "x" +
