@@ -106,15 +106,15 @@ add_dependencies(afterglow_engine shaders)
 
 # --- The executable ------------------------------------------------------------
 add_executable(afterglow
-  tools/main.cpp
-  tools/cli_common.cpp
-  tools/cmd_devices.cpp
-  tools/cmd_render.cpp
-  tools/cmd_dump.cpp
-  tools/cmd_bench.cpp
-  tools/frame_dump.cpp
-  tools/render_flags.cpp
-  tools/sequence.cpp
+  tools/cli/main.cpp
+  tools/cli/cli_common.cpp
+  tools/cli/cmd_devices.cpp
+  tools/cli/cmd_render.cpp
+  tools/cli/cmd_dump.cpp
+  tools/cli/cmd_bench.cpp
+  tools/cli/frame_dump.cpp
+  tools/cli/render_flags.cpp
+  tools/cli/sequence.cpp
 )
 target_compile_definitions(afterglow PRIVATE AFTERGLOW_VERSION="${PROJECT_VERSION}")
 target_compile_options(afterglow PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
@@ -125,7 +125,7 @@ if(AFTERGLOW_WITH_WINDOW)
   add_library(afterglow_present STATIC engine/present/swapchain.cpp engine/present/window.cpp)
   target_compile_options(afterglow_present PRIVATE -Wall -Wextra -Wno-missing-field-initializers)
   target_link_libraries(afterglow_present PUBLIC afterglow_engine glfw)
-  target_sources(afterglow PRIVATE tools/cmd_view.cpp)
+  target_sources(afterglow PRIVATE tools/cli/cmd_view.cpp)
   target_compile_definitions(afterglow PRIVATE AFTERGLOW_WITH_WINDOW=1)
   target_link_libraries(afterglow PRIVATE afterglow_present ${CMAKE_DL_LIBS})
 endif()

@@ -47,12 +47,16 @@ if(AFTERGLOW_WITH_WINDOW AND XVFB_RUN)
   afterglow_test(test_view)
 endif()
 
-# The report in --quick mode, checked for real properties of its output.
+# The report in --quick mode, checked for real properties of its output, every answer's value
+# recomputed from its CSV; and the committed report (docs/results.md), checked the same way.
 find_package(Python3 COMPONENTS Interpreter REQUIRED)
 add_test(NAME report.quick
-  COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/check_report.py $<TARGET_FILE:afterglow>
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/check_report.py run $<TARGET_FILE:afterglow>
           ${CMAKE_BINARY_DIR}/report-quick)
 set_tests_properties(report.quick PROPERTIES TIMEOUT 600)
+add_test(NAME report.committed
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/check_report.py check ${CMAKE_SOURCE_DIR}/docs/results
+          ${CMAKE_SOURCE_DIR}/docs/results.md)
 
 # The peer renderer (Mitsuba 3) converges to our images; skipped without Mitsuba.
 add_test(NAME peer.mitsuba
@@ -65,10 +69,10 @@ add_test(NAME farm.slurm
   COMMAND ${CMAKE_SOURCE_DIR}/tests/farm/run_farm_test.sh $<TARGET_FILE:afterglow>)
 set_tests_properties(farm.slurm PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77 LABELS farm)
 
-# Long runs (tools/soak.py, docs/reliability.md): not in the default suite; `ctest --preset soak`.
-add_test(NAME soak.render COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/soak.py render $<TARGET_FILE:afterglow>)
+# Long runs (tools/bench/soak.py, docs/reliability.md): not in the default suite; `ctest --preset soak`.
+add_test(NAME soak.render COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/bench/soak.py render $<TARGET_FILE:afterglow>)
 set_tests_properties(soak.render PROPERTIES TIMEOUT 1800 LABELS soak)
 if(AFTERGLOW_WITH_WINDOW AND XVFB_RUN)
-  add_test(NAME soak.view COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/soak.py view $<TARGET_FILE:afterglow>)
+  add_test(NAME soak.view COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/bench/soak.py view $<TARGET_FILE:afterglow>)
   set_tests_properties(soak.view PROPERTIES TIMEOUT 1800 LABELS soak)
 endif()

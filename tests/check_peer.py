@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Mitsuba 3 renders our scene files like we do (tools/mitsuba_peer.py).
+"""Mitsuba 3 renders our scene files like we do (tools/eval/mitsuba_peer.py).
 
 Skips (exit 77) where Mitsuba is not installed. Otherwise: the paper scene and
 its absorbing variant converge to the same image in both renderers (8x8 block
@@ -16,8 +16,8 @@ import tempfile
 import numpy as np
 
 root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(root, "tools"))
-import report  # noqa: E402
+sys.path.insert(0, os.path.join(root, "tools", "eval"))
+import evalkit  # noqa: E402
 
 try:
     import mitsuba  # noqa: F401
@@ -47,12 +47,12 @@ for scene, lights, spp in (("paper", "on", 4096), ("paper", "off", 16384), ("pap
     ours, peer = os.path.join(work, "a.exr"), os.path.join(work, "m.exr")
     subprocess.run([binary, "render", path, "--size", "48x32", "--spp", str(spp), "--light-sampling", lights,
                     "--out", ours], check=True, stdout=subprocess.DEVNULL)
-    r = subprocess.run([sys.executable, os.path.join(root, "tools", "mitsuba_peer.py"), path, "--size", "48x32",
+    r = subprocess.run([sys.executable, os.path.join(root, "tools", "eval", "mitsuba_peer.py"), path, "--size", "48x32",
                         "--spp", str(spp), "--light-sampling", lights, "--out", peer], capture_output=True, text=True)
     if r.returncode != 0:
         failures.append("%s: mitsuba_peer.py failed: %s" % (scene, r.stderr[-500:]))
         continue
-    a, m = report.read_exr(ours)[0], report.read_exr(peer)[0]
+    a, m = evalkit.read_exr(ours)[0], evalkit.read_exr(peer)[0]
     whole = float(m.mean() / a.mean())
     ratio = blocks(m) / np.maximum(blocks(a), 1e-6)
     worst = float(np.abs(ratio - 1).max())
@@ -68,7 +68,7 @@ with open(os.path.join(root, "scenes", "paper.json")) as f:
     text = f.read().replace('"fuzz": 0', '"fuzz": 0.3')
 with open(fuzz, "w") as f:
     f.write(text)
-r = subprocess.run([sys.executable, os.path.join(root, "tools", "mitsuba_peer.py"), fuzz, "--size", "8x8", "--spp", "1",
+r = subprocess.run([sys.executable, os.path.join(root, "tools", "eval", "mitsuba_peer.py"), fuzz, "--size", "8x8", "--spp", "1",
                     "--out", out], capture_output=True, text=True)
 if r.returncode != 2 or "materials.mirror.metal.fuzz" not in r.stderr or r.stderr.count("\n") != 1 or os.path.exists(out):
     failures.append("fuzz refused with exit 2 and one line naming the field: got %d, %r" % (r.returncode, r.stderr))

@@ -3,7 +3,7 @@
 # Usage: tools/install-deps.sh [--headless] [--default-mesa] [--with-peer] [--with-fuzz] [--with-farm]
 #   --headless      leaves out GLFW, Xvfb and xdotool (no window, no viewer tests)
 #   --default-mesa  keeps Debian 12's own Mesa (22.3) instead of bookworm-backports' Mesa 25
-#   --with-peer     also the peer renderer, Mitsuba 3 (tools/mitsuba_peer.py), and its libllvm19
+#   --with-peer     also the peer renderer, Mitsuba 3 (tools/eval/mitsuba_peer.py), and its libllvm19
 #   --with-farm     also Slurm and munge (slurm-wlm, munge) and PyYAML for the farm test, which
 #                   starts its own single-node cluster (tests/farm, docs/farm.md)
 #   --with-fuzz     also clang and libFuzzer (clang-14, libclang-rt-14-dev) for tools/fuzz.sh
@@ -132,7 +132,7 @@ if ((need_mesa)); then
   fi
 fi
 
-# The report's Python packages (tools/report.py), from PyPI. Debian 12 marks its own
+# The report's Python packages (tools/eval/report.py), from PyPI. Debian 12 marks its own
 # Python as externally managed (PEP 668): pip refuses to install into it without
 # PIP_BREAK_SYSTEM_PACKAGES, which other Pythons ignore.
 export PIP_BREAK_SYSTEM_PACKAGES=1

@@ -3,10 +3,10 @@
 
 # The flag-value parsers live beside the subcommands, not in the engine.
 add_library(afterglow_fuzz_cli STATIC
-  ${CMAKE_SOURCE_DIR}/tools/cli_common.cpp
-  ${CMAKE_SOURCE_DIR}/tools/render_flags.cpp
-  ${CMAKE_SOURCE_DIR}/tools/sequence.cpp)
-target_include_directories(afterglow_fuzz_cli PUBLIC ${CMAKE_SOURCE_DIR}/tools)
+  ${CMAKE_SOURCE_DIR}/tools/cli/cli_common.cpp
+  ${CMAKE_SOURCE_DIR}/tools/cli/render_flags.cpp
+  ${CMAKE_SOURCE_DIR}/tools/cli/sequence.cpp)
+target_include_directories(afterglow_fuzz_cli PUBLIC ${CMAKE_SOURCE_DIR}/tools/cli)
 target_link_libraries(afterglow_fuzz_cli PUBLIC afterglow_engine CLI11::CLI11)
 
 function(afterglow_fuzzer name)

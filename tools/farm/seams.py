@@ -9,7 +9,7 @@ pre-roll and chunk, against the unbroken run's same frames:
   max rel   max over pixels and channels of |x - y| / (|y| + 0.01), the worst frame of the chunk;
 
 and the steps at the seams: step(f) is the RMSE between frames f and f+1 of one sequence after both are
-tonemapped to display sRGB in [0, 1] (report.tonemap) and averaged over 4x4-pixel blocks (which leaves
+tonemapped to display sRGB in [0, 1] (evalkit.tonemap) and averaged over 4x4-pixel blocks (which leaves
 the change one sees, not the 1-spp noise that differs in every frame); a seam's step, between the last
 frame of a chunk and the first of the next, is given as a ratio to the median of the steps inside the
 two chunks around it.
@@ -25,14 +25,14 @@ import tempfile
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-import report  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "eval"))
+import evalkit  # noqa: E402
 
 BLOCK = 4  # the box of the step's average, in pixels
 
 
 def rel_rmse(x, y):
-    """Relative RMSE of x against y over RGB (as tools/preroll_eval.py)."""
+    """Relative RMSE of x against y over RGB (as tools/eval/preroll_eval.py)."""
     return float(np.sqrt(((x - y) ** 2).mean() / max(float((y * y).mean()), 1e-30)))
 
 
@@ -43,7 +43,7 @@ def max_rel(x, y):
 
 def _display(x):
     """Tonemapped sRGB averaged over BLOCK x BLOCK pixels (edges that do not fill a block dropped)."""
-    t = report.tonemap(x)
+    t = evalkit.tonemap(x)
     h, w = (t.shape[0] // BLOCK) * BLOCK, (t.shape[1] // BLOCK) * BLOCK
     return t[:h, :w].reshape(h // BLOCK, BLOCK, w // BLOCK, BLOCK, -1).mean((1, 3))
 
@@ -54,7 +54,7 @@ def step(x0, x1):
 
 
 def read_frames(pattern, frames):
-    return [report.read_exr(pattern % f)[0] for f in range(frames)]
+    return [evalkit.read_exr(pattern % f)[0] for f in range(frames)]
 
 
 def chunk_bounds(frames, chunk):
@@ -99,8 +99,8 @@ def print_figures(label, chunks, seams):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--bin", default=os.path.join(report.ROOT, "build", "afterglow"))
-    ap.add_argument("--scene", default=os.path.join(report.ROOT, "scenes", "paper.json"))
+    ap.add_argument("--bin", default=os.path.join(evalkit.ROOT, "build", "afterglow"))
+    ap.add_argument("--scene", default=os.path.join(evalkit.ROOT, "scenes", "paper.json"))
     ap.add_argument("--size", default="64x64")
     ap.add_argument("--frames", type=int, default=48)
     ap.add_argument("--chunk", type=int, default=12)

@@ -8,8 +8,8 @@ spheres, infinite planes (a very large rectangle), sphere lights (emitting,
 reflecting nothing), constant and gradient skies. Anything else (fuzz, the 3D
 checkerboard) is refused with one line naming the file and the field.
 
-    python3 tools/mitsuba_peer.py scenes/paper.json --size 320x180 --spp 256 --out out/peer.exr
-    python3 tools/mitsuba_peer.py scenes/paper.json --size 1280x720 --spp 1 --time --repeat 8
+    python3 tools/eval/mitsuba_peer.py scenes/paper.json --size 320x180 --spp 256 --out out/peer.exr
+    python3 tools/eval/mitsuba_peer.py scenes/paper.json --size 1280x720 --spp 1 --time --repeat 8
 
 --light-sampling on uses Mitsuba's `path` integrator (next-event estimation with
 MIS, like ours); off uses a path tracer written here on Mitsuba's API that only

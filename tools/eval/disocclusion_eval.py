@@ -17,7 +17,7 @@ frames, same variant); the whole image's relMSE (unclipped, as in the report)
 over frames FROM..end; and the raytrace work (rays counted, extra stage
 included) against no accumulation.
 
-    python3 tools/disocclusion_eval.py --paths truck:0.05 --extra-spp 4,8 --seeds 4
+    python3 tools/eval/disocclusion_eval.py --paths truck:0.05 --extra-spp 4,8 --seeds 4
 
 With --seeds N every sequence is rendered with seeds 1..N and the errors are
 averaged: the unclipped error over the image swings with the seed (a caustic
@@ -26,13 +26,14 @@ firefly or two) by as much as the variants differ.
 import argparse
 import json
 import os
+import subprocess
 import sys
 import tempfile
 
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import report  # noqa: E402
+import evalkit  # noqa: E402
 
 TRACK = 5  # frames a revealed pixel is followed, the frame it appears included
 
@@ -44,7 +45,7 @@ def run_sequence(engine, scene_path, path, frames, size, args, seed=1):
         os.remove(os.path.join(out, f))
     engine.run(["render", scene_path, "--camera-path", path, "--frames", str(frames), "--size", size, "--spp", "1",
                 "--seed", str(seed), "--layers", "--out", os.path.join(out, "f_%04d.exr")] + args)
-    return [report.read_exr(os.path.join(out, "f_%04d.exr" % i)) for i in range(frames)]
+    return [evalkit.read_exr(os.path.join(out, "f_%04d.exr" % i)) for i in range(frames)]
 
 
 def rays_per_frame(exe, scene_path, path, frames, size, args):
@@ -56,16 +57,16 @@ def rays_per_frame(exe, scene_path, path, frames, size, args):
             k = bench.index("--accumulate")
             mode = bench[k + 1]
             del bench[k:k + 2]
-        report.subprocess.run([exe, "bench", scene_path, "--camera-path", path, "--frames", str(frames), "--size", size,
+        subprocess.run([exe, "bench", scene_path, "--camera-path", path, "--frames", str(frames), "--size", size,
                                "--seed", "1", "--warmup", "0", "--repeat", "1", "--accumulate", mode, "--count-rays",
-                               "--json", out.name] + bench, check=True, stdout=report.subprocess.DEVNULL)
+                               "--json", out.name] + bench, check=True, stdout=subprocess.DEVNULL)
         rays = json.load(open(out.name))["configs"][0]["rays_per_frame"]
     return rays["path"] + rays["shadow"]
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--bin", default=os.path.join(report.ROOT, "build", "afterglow"))
+    ap.add_argument("--bin", default=os.path.join(evalkit.ROOT, "build", "afterglow"))
     ap.add_argument("--scene", default="paper")
     ap.add_argument("--paths", default="orbit:1,pan:1,truck:0.05,dolly:0.05")
     ap.add_argument("--size", default="160x90")
@@ -77,7 +78,7 @@ def main():
     ap.add_argument("--seeds", type=int, default=1,
                     help="render every sequence with seeds 1..N and average the errors (an unclipped error over the "
                          "image swings with the seed by as much as the variants differ)")
-    ap.add_argument("--cache", default=os.path.join(report.ROOT, "out", "reference-cache"))
+    ap.add_argument("--cache", default=os.path.join(evalkit.ROOT, "out", "reference-cache"))
     ap.add_argument("--args", default="", help="more render arguments for the reprojecting variants, e.g. "
                     "\"--reproject chain+nclip\"")
     ap.add_argument("--per-frame", action="store_true",
@@ -87,12 +88,12 @@ def main():
 
     w, h = map(int, a.size.split("x"))
     frames = a.from_frame + 5 + TRACK - 1  # revealed in FROM..FROM+4, followed TRACK frames
-    scene_path = os.path.join(report.ROOT, "scenes", a.scene + ".json")
+    scene_path = os.path.join(evalkit.ROOT, "scenes", a.scene + ".json")
     scene = json.load(open(scene_path))
     base = {"position": scene["camera"]["position"], "look_at": scene["camera"]["look_at"],
             "up": scene["camera"].get("up", [0, 1, 0]), "vfov": scene["camera"]["vfov"]}
     depth = scene.get("render", {}).get("max_depth", 8)
-    engine = report.Engine(a.bin, a.cache, tempfile.mkdtemp(prefix="afterglow-disocclusion-"))
+    engine = evalkit.Engine(a.bin, a.cache, tempfile.mkdtemp(prefix="afterglow-disocclusion-"))
     more = a.args.split()
     label = "reproject" + (" " + a.args if a.args else "")
     variants = [("none", ["--accumulate", "none"]),
@@ -108,11 +109,11 @@ def main():
           "| converged error | whole image | rays / none |")
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
     for path in a.paths.split(","):
-        poses = [report.path_pose(base, path, i) for i in range(frames)]
+        poses = [evalkit.path_pose(base, path, i) for i in range(frames)]
         first = range(a.from_frame, a.from_frame + 5)
         refs = {i: engine.reference(scene_path, poses[i], a.size, a.ref_spp, depth, 1000003, "on")
                 for i in range(a.from_frame, frames)}
-        masks = {i: report.revealed_mask(scene, poses[i], poses[i - 1], w, h) for i in first}
+        masks = {i: evalkit.revealed_mask(scene, poses[i], poses[i - 1], w, h) for i in first}
         none_err = none_rays = none_px = None
         for name, args in variants:
             err = {i: 0.0 for i in range(a.from_frame, frames)}
@@ -120,8 +121,8 @@ def main():
             for seed in range(a.seeds, 0, -1):  # seed 1 last: its images give the masks below
                 images = run_sequence(engine, scene_path, path, frames, a.size, args, seed)
                 for i in err:
-                    err[i] = err[i] + report.clipped_error(images[i][0], refs[i]) / a.seeds
-                    whole += report.metrics(images[i][0], refs[i], None)[0] / (a.seeds * len(err))
+                    err[i] = err[i] + evalkit.clipped_error(images[i][0], refs[i]) / a.seeds
+                    whole += evalkit.metrics(images[i][0], refs[i], None)[0] / (a.seeds * len(err))
             none_px = none_px if none_px is not None else err
             if a.per_frame and name != "none":
                 for i in first:

@@ -17,8 +17,8 @@ sample at or after frame 100 is the baseline. It fails (exit 1) when a later
 sample exceeds the baseline by more than --max-growth (default 1 %), or when
 the last dump's history holds a non-finite value.
 
-  python3 tools/soak.py render build/afterglow
-  python3 tools/soak.py view build/afterglow --frames 2000
+  python3 tools/bench/soak.py render build/afterglow
+  python3 tools/bench/soak.py view build/afterglow --frames 2000
 """
 import argparse
 import os
@@ -30,10 +30,10 @@ import time
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import report  # noqa: E402  (OpenEXR is imported there)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "eval"))
+import evalkit  # noqa: E402  (OpenEXR is imported there)
 
-SCENE = os.path.join(report.ROOT, "scenes", "paper.json")
+SCENE = os.path.join(evalkit.ROOT, "scenes", "paper.json")
 
 
 def rss_kib(pid):

@@ -3,11 +3,11 @@
 
 For light sampling on (our NEE + MIS against Mitsuba's `path`) and off (our
 paper tracer against Mitsuba following the BSDF's ray only), runs rounds of
-`afterglow bench` and `tools/mitsuba_peer.py --time`, interleaved, and prints
+`afterglow bench` and `tools/eval/mitsuba_peer.py --time`, interleaved, and prints
 each renderer's samples per second (the median over rounds of each run's median
 frame) and their ratio.
 
-    python3 tools/peer_bench.py --scene scenes/paper.json --size 1280x720 --spp 1 --rounds 3
+    python3 tools/bench/peer_bench.py --scene scenes/paper.json --size 1280x720 --spp 1 --rounds 3
 """
 import argparse
 import json
@@ -17,7 +17,7 @@ import subprocess
 import sys
 import tempfile
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def ours(exe, scene, size, spp, lights, frames):
@@ -31,7 +31,7 @@ def ours(exe, scene, size, spp, lights, frames):
 
 def peer(scene, size, spp, lights, frames):
     with tempfile.NamedTemporaryFile(suffix=".json") as out:
-        subprocess.run([sys.executable, os.path.join(ROOT, "tools", "mitsuba_peer.py"), scene, "--size", size,
+        subprocess.run([sys.executable, os.path.join(ROOT, "tools", "eval", "mitsuba_peer.py"), scene, "--size", size,
                         "--spp", str(spp), "--light-sampling", lights, "--time", "--warmup", "2", "--repeat",
                         str(frames), "--json", out.name], check=True, stdout=subprocess.DEVNULL)
         d = json.load(open(out.name))

@@ -8,8 +8,8 @@ averages in blocks of 8x8 pixels: the difference is what the clamp takes away
 (paired, so the noise of the samples cancels). Prints the worst and the mean
 relative block difference for each k.
 
-    python3 tools/clamp_bias.py --ks 2,4,8,16
-    python3 tools/clamp_bias.py --denoise --ks 1,2,3,4   # the denoise stage's firefly clamp (--denoise-firefly-k)
+    python3 tools/eval/clamp_bias.py --ks 2,4,8,16
+    python3 tools/eval/clamp_bias.py --denoise --ks 1,2,3,4   # the denoise stage's firefly clamp (--denoise-firefly-k)
 
 With --denoise both sides run --denoise svgf, without the stage's firefly
 clamp (k 0) and with it (--denoise-firefly-k k): the difference is what that
@@ -23,7 +23,7 @@ import tempfile
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import report  # noqa: E402
+import evalkit  # noqa: E402
 
 
 def average(engine, scene, size, frames, warmup, variant, k, path, denoise_k=None):
@@ -35,7 +35,7 @@ def average(engine, scene, size, frames, warmup, variant, k, path, denoise_k=Non
                 "--accumulate", "reproject", "--alpha", "0.1", "--reproject", variant, "--clamp-k", str(k),
                 "--seed", "3", "--out", os.path.join(out, "f_%04d.exr")] +
                ([] if denoise_k is None else ["--denoise", "svgf", "--denoise-firefly-k", str(denoise_k)]))
-    return np.mean([report.read_exr(os.path.join(out, "f_%04d.exr" % i))[0] for i in range(warmup, frames)], axis=0)
+    return np.mean([evalkit.read_exr(os.path.join(out, "f_%04d.exr" % i))[0] for i in range(warmup, frames)], axis=0)
 
 
 def blocks(img, b=8):
@@ -46,7 +46,7 @@ def blocks(img, b=8):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--bin", default=os.path.join(report.ROOT, "build", "afterglow"))
+    ap.add_argument("--bin", default=os.path.join(evalkit.ROOT, "build", "afterglow"))
     ap.add_argument("--scene", default="paper")
     ap.add_argument("--size", default="96x56")
     ap.add_argument("--frames", type=int, default=400)
@@ -55,8 +55,8 @@ def main():
     ap.add_argument("--ks", default="2,4,8,16")
     ap.add_argument("--denoise", action="store_true", help="the denoise stage's firefly clamp instead")
     a = ap.parse_args()
-    engine = report.Engine(a.bin, tempfile.mkdtemp(), tempfile.mkdtemp(prefix="afterglow-bias-"))
-    scene = os.path.join(report.ROOT, "scenes", a.scene + ".json")
+    engine = evalkit.Engine(a.bin, tempfile.mkdtemp(), tempfile.mkdtemp(prefix="afterglow-bias-"))
+    scene = os.path.join(evalkit.ROOT, "scenes", a.scene + ".json")
     base = blocks(average(engine, scene, a.size, a.frames, a.warmup, "chain", 8, a.path, 0 if a.denoise else None))
     print(f"{a.scene}, {a.size}, 1 spp, alpha 0.1, camera {a.path}, mean of frames {a.warmup}-{a.frames - 1}, "
           f"8x8 blocks\n")

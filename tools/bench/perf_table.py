@@ -2,12 +2,12 @@
 """Every figure of the stage-cost goals, measured in one run, interleaved.
 
 Each round measures, in turn: our raytrace stage and Mitsuba 3 on the same scene
-with light sampling on and off (as tools/peer_bench.py), the stages of a
+with light sampling on and off (as tools/bench/peer_bench.py), the stages of a
 reprojecting sequence under camera motion (`afterglow bench`), and the viewer's
 steady frame rate at two sizes under Xvfb (its `steady:` line, which leaves out
 the first 10 frames). Prints the median over rounds next to each goal.
 
-    python3 tools/perf_table.py --rounds 3
+    python3 tools/bench/perf_table.py --rounds 3
 
 Without Mitsuba (tools/install-deps.sh --with-peer) the peer rows are left out;
 without xvfb-run the viewer rows are.
@@ -25,7 +25,7 @@ import tempfile
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import peer_bench  # noqa: E402
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def stages(exe, scene, size, frames):

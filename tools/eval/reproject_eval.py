@@ -8,7 +8,7 @@ sampling on, cached like the report's). Prints the mean relMSE over those
 frames of the whole image, of the pixels whose first hit is a mirror or glass
 (a CPU ray cast) and of the others, each also as a ratio to no accumulation.
 
-    python3 tools/reproject_eval.py --paths orbit:2,truck:0.05 --size 160x90
+    python3 tools/eval/reproject_eval.py --paths orbit:2,truck:0.05 --size 160x90
 """
 import argparse
 import os
@@ -17,12 +17,12 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import report  # noqa: E402
+import evalkit  # noqa: E402
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--bin", default=os.path.join(report.ROOT, "build", "afterglow"))
+    ap.add_argument("--bin", default=os.path.join(evalkit.ROOT, "build", "afterglow"))
     ap.add_argument("--scene", default="paper")
     ap.add_argument("--paths", default="orbit:2,truck:0.05,pan:1,dolly:0.05")
     ap.add_argument("--size", default="160x90")
@@ -33,27 +33,27 @@ def main():
     ap.add_argument("--variants", default="none,plain,paper,chain",
                     help="none, plain, reproject (the default variant), or a --reproject value")
     ap.add_argument("--extra", default="", help="more render arguments for every variant")
-    ap.add_argument("--cache", default=os.path.join(report.ROOT, "out", "reference-cache"))
+    ap.add_argument("--cache", default=os.path.join(evalkit.ROOT, "out", "reference-cache"))
     a = ap.parse_args()
 
     import json
     import tempfile
     w, h = map(int, a.size.split("x"))
-    scene_path = os.path.join(report.ROOT, "scenes", a.scene + ".json")
+    scene_path = os.path.join(evalkit.ROOT, "scenes", a.scene + ".json")
     scene = json.load(open(scene_path))
     base = {"position": scene["camera"]["position"], "look_at": scene["camera"]["look_at"],
             "up": scene["camera"].get("up", [0, 1, 0]), "vfov": scene["camera"]["vfov"]}
     depth = scene.get("render", {}).get("max_depth", 8)
-    engine = report.Engine(a.bin, a.cache, tempfile.mkdtemp(prefix="afterglow-eval-"))
+    engine = evalkit.Engine(a.bin, a.cache, tempfile.mkdtemp(prefix="afterglow-eval-"))
     print(f"scene {a.scene}, {a.size}, 1 spp, alpha {a.alpha}, frames {a.from_frame}-{a.frames - 1}, "
           f"references {a.ref_spp} spp with light sampling\n")
     print("| path | variant | relMSE whole | mirror + glass | other | whole / none | mirror + glass / none | other / none |")
     print("|---|---|---:|---:|---:|---:|---:|---:|")
     for path in a.paths.split(","):
-        poses = [report.path_pose(base, path, i) for i in range(a.frames)]
+        poses = [evalkit.path_pose(base, path, i) for i in range(a.frames)]
         frames = range(a.from_frame, a.frames)
         refs = {i: engine.reference(scene_path, poses[i], a.size, a.ref_spp, depth, 1000003, "on") for i in frames}
-        cls = {i: report.first_hit_classes(scene, poses[i], w, h) for i in frames}
+        cls = {i: evalkit.first_hit_classes(scene, poses[i], w, h) for i in frames}
         base_err = None
         for v in a.variants.split(","):
             mode = v if v in ("none", "plain") else "reproject"
@@ -67,8 +67,8 @@ def main():
             err = np.zeros(3)
             for i in frames:
                 rgb = images[i][0]
-                err += [report.metrics(rgb, refs[i], None)[0], report.metrics(rgb, refs[i], cls[i] == 2)[0],
-                        report.metrics(rgb, refs[i], (cls[i] != 2))[0]]
+                err += [evalkit.metrics(rgb, refs[i], None)[0], evalkit.metrics(rgb, refs[i], cls[i] == 2)[0],
+                        evalkit.metrics(rgb, refs[i], (cls[i] != 2))[0]]
             err /= len(frames)
             base_err = base_err if base_err is not None else err
             r = err / base_err
@@ -86,7 +86,7 @@ def sequence(engine, scene_path, path, frames, size, mode, alpha, extra):
     if mode != "none":
         args += ["--alpha", alpha]
     engine.run(args)
-    return [report.read_exr(os.path.join(out, "f_%04d.exr" % i)) for i in range(frames)]
+    return [evalkit.read_exr(os.path.join(out, "f_%04d.exr" % i)) for i in range(frames)]
 
 
 if __name__ == "__main__":

@@ -9,16 +9,16 @@ history), this frame's raw 1-spp colour and the guide (albedo, normal). Each
 frame of the chosen ranges is compared with a converged reference of the same
 pose (light sampling on, cached like the report's): relMSE over the whole image,
 the pixels whose first hit is a mirror or glass, the diffuse ones and those
-newly revealed this frame (a CPU ray cast, as tools/disocclusion_eval.py), and
+newly revealed this frame (a CPU ray cast, as tools/eval/disocclusion_eval.py), and
 FLIP. With --oidn (the pyoidn wheel, tools/install-deps.sh --with-peer), Open
 Image Denoise filters the raw frame and the accumulated frame with the same
 albedo and normal, and its time is taken per frame.
 
-    python3 tools/denoise_eval.py --scenes paper,glass-checker --paths orbit:1,truck:0.05 --oidn
-    python3 tools/denoise_eval.py --still 256     # a still camera: does the filter leave a converged image alone?
-    python3 tools/denoise_eval.py --edges         # the 10-90 % width of hard edges (scenes/edge.json)
-    python3 tools/denoise_eval.py --strips docs/results   # also an image strip per scene and path
-    python3 tools/denoise_eval.py --ref-noise --ref-spp 1024  # how far the references are from converged
+    python3 tools/eval/denoise_eval.py --scenes paper,glass-checker --paths orbit:1,truck:0.05 --oidn
+    python3 tools/eval/denoise_eval.py --still 256     # a still camera: does the filter leave a converged image alone?
+    python3 tools/eval/denoise_eval.py --edges         # the 10-90 % width of hard edges (scenes/edge.json)
+    python3 tools/eval/denoise_eval.py --strips docs/results   # also an image strip per scene and path
+    python3 tools/eval/denoise_eval.py --ref-noise --ref-spp 1024  # how far the references are from converged
 
 Prints Markdown tables; --md FILE also writes them there.
 """
@@ -33,7 +33,7 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import report  # noqa: E402
+import evalkit  # noqa: E402
 
 try:
     import OpenEXR
@@ -104,21 +104,21 @@ def moving(a, engine, emit):
     emit("|---|---|---|---|---:|---:|---:|---:|---:|---:|")
     summary = []
     for scene_name in a.scenes.split(","):
-        scene_path = os.path.join(report.ROOT, "scenes", scene_name + ".json")
+        scene_path = os.path.join(evalkit.ROOT, "scenes", scene_name + ".json")
         scene = json.load(open(scene_path))
         depth = scene.get("render", {}).get("max_depth", 8)
         base = base_pose(scene)
         for path in a.paths.split(","):
             out, stats = render_sequence(engine, scene_path, path, frames, a.size, a.extra.split())
             denoise_ms = statistics.median(max(0.0, s.get("denoise_ms", -1)) for s in stats["frames"][1:])
-            poses = [report.path_pose(base, path, i) for i in range(frames)]
+            poses = [evalkit.path_pose(base, path, i) for i in range(frames)]
             for lo, hi in ranges:
                 err = {m: np.zeros(5) for m in methods}
                 oidn_s = []
                 for i in range(lo, hi + 1):
                     ref = engine.reference(scene_path, poses[i], a.size, a.ref_spp, depth, 1000003, "on")
-                    cls = report.first_hit_classes(scene, poses[i], w, h)
-                    revealed = report.revealed_mask(scene, poses[i], poses[i - 1], w, h)
+                    cls = evalkit.first_hit_classes(scene, poses[i], w, h)
+                    revealed = evalkit.revealed_mask(scene, poses[i], poses[i - 1], w, h)
                     img = read_layers(os.path.join(out, "f_%04d.exr" % i))
                     cand = {"off": img["off"], "svgf": img["svgf"]}
                     if a.oidn:
@@ -126,10 +126,10 @@ def moving(a, engine, emit):
                         cand["oidn-acc"], _ = oidn_filter(img["off"], img["albedo"], img["normal"])
                         oidn_s.append(t_raw)
                     for m, x in cand.items():
-                        err[m] += [report.metrics(x, ref, None)[0], report.metrics(x, ref, cls == 2)[0],
-                                   report.metrics(x, ref, cls == 1)[0],
-                                   report.metrics(x, ref, revealed)[0] if revealed.any() else 0.0,
-                                   report.flip_error(x, ref)]
+                        err[m] += [evalkit.metrics(x, ref, None)[0], evalkit.metrics(x, ref, cls == 2)[0],
+                                   evalkit.metrics(x, ref, cls == 1)[0],
+                                   evalkit.metrics(x, ref, revealed)[0] if revealed.any() else 0.0,
+                                   evalkit.flip_error(x, ref)]
                     if a.strips and i == hi and lo == ranges[-1][0]:
                         write_strip(a.strips, scene_name, path, i, ref, cand)
                 n = hi - lo + 1
@@ -162,7 +162,7 @@ def write_strip(folder, scene, path, frame, ref, cand):
     from PIL import Image
     os.makedirs(folder, exist_ok=True)
     order = [ref, cand["off"], cand["svgf"]] + ([cand["oidn-raw"]] if "oidn-raw" in cand else [])
-    tiles = [(report.tonemap(x) * 255).astype(np.uint8) for x in order]
+    tiles = [(evalkit.tonemap(x) * 255).astype(np.uint8) for x in order]
     strip = np.concatenate(tiles, axis=1)
     name = os.path.join(folder, f"denoise-{scene}-{path.replace(':', '-')}.png")
     Image.fromarray(strip).save(name + ".tmp.png")
@@ -175,9 +175,9 @@ def still(a, engine, emit):
     emit("| scene | alpha | off relMSE | svgf relMSE | svgf / off | the filter's change (relMSE of svgf against off) |")
     emit("|---|---|---:|---:|---:|---:|")
     for scene_name in a.scenes.split(","):
-        scene_path = os.path.join(report.ROOT, "scenes", scene_name + ".json")
+        scene_path = os.path.join(evalkit.ROOT, "scenes", scene_name + ".json")
         scene = json.load(open(scene_path))
-        pose = report.path_pose(base_pose(scene), "static", 0)
+        pose = evalkit.path_pose(base_pose(scene), "static", 0)
         ref = engine.reference(scene_path, pose, a.size, a.ref_spp, scene.get("render", {}).get("max_depth", 8),
                                1000003, "on")
         for alpha in ("0.1", "auto"):
@@ -185,9 +185,9 @@ def still(a, engine, emit):
             engine.run(["render", scene_path, "--frames", str(a.still), "--size", a.size, "--spp", "1", "--seed", "1",
                         "--denoise", "svgf", "--alpha", alpha, "--layers", "--out", out] + a.extra.split())
             img = read_layers(out)
-            e_off = report.metrics(img["off"], ref, None)[0]
-            e_svgf = report.metrics(img["svgf"], ref, None)[0]
-            change = report.metrics(img["svgf"], img["off"], None)[0]
+            e_off = evalkit.metrics(img["off"], ref, None)[0]
+            e_svgf = evalkit.metrics(img["svgf"], ref, None)[0]
+            change = evalkit.metrics(img["svgf"], img["off"], None)[0]
             emit(f"| {scene_name} | {alpha} | {e_off:.4g} | {e_svgf:.4g} | {e_svgf / e_off:.3f}x | {change:.4g} |")
 
 
@@ -207,7 +207,7 @@ def edge_width(profile, lo, hi):
 def edges(a, engine, emit):
     """The 10-90 % widths of a sphere's silhouette against the sky and of a checker edge (scenes/edge.json)."""
     w, h = map(int, a.size.split("x"))
-    scene_path = os.path.join(report.ROOT, "scenes", "edge.json")
+    scene_path = os.path.join(evalkit.ROOT, "scenes", "edge.json")
     scene = json.load(open(scene_path))
     base = base_pose(scene)
     emit(f"\n### Edge widths (10-90 %, pixels): scenes/edge.json, {a.size}, 1 spp, references {a.ref_spp} spp\n")
@@ -217,10 +217,10 @@ def edges(a, engine, emit):
         frames = 45
         out, _ = render_sequence(engine, scene_path, path, frames, a.size, a.extra.split())
         for i in (15, 44):
-            pose = report.path_pose(base, path, i)
+            pose = evalkit.path_pose(base, path, i)
             ref = engine.reference(scene_path, pose, a.size, a.ref_spp, 8, 1000003, "on")
             img = read_layers(os.path.join(out, "f_%04d.exr" % i))
-            cls = report.first_hit_classes(scene, pose, w, h)
+            cls = evalkit.first_hit_classes(scene, pose, w, h)
             lum = {k: (v * [0.2126, 0.7152, 0.0722]).sum(-1) for k, v in
                    (("reference", ref), ("off", img["off"]), ("svgf", img["svgf"]))}
             # The sphere's right silhouette, a few rows above its widest row, where the sky is behind it.
@@ -257,18 +257,18 @@ def ref_noise(a, engine, emit):
     emit("|---|---|---:|")
     path = a.paths.split(",")[0]
     for scene_name in a.scenes.split(","):
-        scene_path = os.path.join(report.ROOT, "scenes", scene_name + ".json")
+        scene_path = os.path.join(evalkit.ROOT, "scenes", scene_name + ".json")
         scene = json.load(open(scene_path))
-        pose = report.path_pose(base_pose(scene), path, 42)
+        pose = evalkit.path_pose(base_pose(scene), path, 42)
         depth = scene.get("render", {}).get("max_depth", 8)
         x = engine.reference(scene_path, pose, a.size, a.ref_spp, depth, 1000003, "on")
         y = engine.reference(scene_path, pose, a.size, a.ref_spp, depth, 7, "on")
-        emit(f"| {scene_name} | {path} frame 42 | {report.metrics(x, y, None)[0]:.5f} |")
+        emit(f"| {scene_name} | {path} frame 42 | {evalkit.metrics(x, y, None)[0]:.5f} |")
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--bin", default=os.path.join(report.ROOT, "build", "afterglow"))
+    ap.add_argument("--bin", default=os.path.join(evalkit.ROOT, "build", "afterglow"))
     ap.add_argument("--scenes", default="paper,glass-checker")
     ap.add_argument("--paths", default="orbit:1,pan:1,truck:0.05,dolly:0.05")
     ap.add_argument("--size", default="320x180")
@@ -282,9 +282,9 @@ def main():
                     "svgf | OIDN raw) at the last frame")
     ap.add_argument("--extra", default="", help="more render arguments for every sequence")
     ap.add_argument("--md", default="", help="also write the tables to this Markdown file")
-    ap.add_argument("--cache", default=os.path.join(report.ROOT, "out", "reference-cache"))
+    ap.add_argument("--cache", default=os.path.join(evalkit.ROOT, "out", "reference-cache"))
     a = ap.parse_args()
-    engine = report.Engine(a.bin, a.cache, tempfile.mkdtemp(prefix="afterglow-denoise-"))
+    engine = evalkit.Engine(a.bin, a.cache, tempfile.mkdtemp(prefix="afterglow-denoise-"))
     lines = []
 
     def emit(text):

@@ -27,7 +27,7 @@ struct BenchCommand {
   std::string spp_list = "1", accumulate_list = "none", alpha_list = "0.1", denoise_list = "off";
   uint32_t warmup = 3, repeat = 10;
   std::string json_out;
-  bool count_rays = false, fma_ceiling = false;
+  bool count_rays = false, fma_ceiling = false, steady = false;
 };
 
 std::vector<std::string> split(const std::string& flag, const std::string& list) {
@@ -78,6 +78,9 @@ int run_bench(BenchCommand& c) {
   Job job = make_job(base);
   const uint32_t frames = c.flags.frames.value_or(job.path.kind == CameraPath::Kind::kFile ? job.frames : 30);
   job.settings.tonemap = true;  // a displayed frame has all three stages
+  if (c.steady && job.path.kind == CameraPath::Kind::kFile && c.warmup + frames > job.frames)
+    throw InputError("--steady: the camera-path file " + c.flags.camera_path + " has " + std::to_string(job.frames) +
+                     " frames, fewer than --warmup + --frames (" + std::to_string(c.warmup + frames) + ")");
 
   vk::Context ctx(c.flags.device.options());
   nlohmann::json out = {
@@ -90,6 +93,7 @@ int run_bench(BenchCommand& c) {
       {"frames", frames},
       {"warmup", c.warmup},
       {"repeat", c.repeat},
+      {"steady", c.steady},
       {"features", describe_features(scene_features(job.scene))},
       {"generic", job.settings.generic},
       {"light_sampling", job.settings.light_sampling},
@@ -131,16 +135,25 @@ int run_bench(BenchCommand& c) {
         std::array<std::vector<double>, kStageCount> stage;
         std::vector<double> wall;
         uint32_t f = 0;
-        for (uint32_t i = 0; i < c.warmup; ++i, ++f) renderer.submit_frame(job.pose(i % frames), f, false);
-        renderer.finish();
-        renderer.take_finished();
+        if (!c.steady) {
+          for (uint32_t i = 0; i < c.warmup; ++i, ++f) renderer.submit_frame(job.pose(i % frames), f, false);
+          renderer.finish();
+          renderer.take_finished();
+        }
         for (uint32_t r = 0; r < c.repeat; ++r) {
           renderer.reset_history();  // each repeat is the same sequence
+          // --steady: the warm-up is the path's first frames, and the timed frames go on from them with
+          // the history they built, as a long run's frames do (the extra stage's work, for one, shrinks
+          // as the history fills).
+          const uint32_t start = c.steady ? c.warmup : 0;
+          for (uint32_t i = 0; i < start; ++i, ++f) renderer.submit_frame(job.pose(i), f, false);
+          renderer.finish();
+          renderer.take_finished();
           for (uint32_t i = 0; i < frames; ++i, ++f) {
             // Wall time of a whole frame, submit to finish: the pipelined
             // throughput is what the window sees; this is the latency.
             auto t0 = std::chrono::steady_clock::now();
-            renderer.submit_frame(job.pose(i), f, false);
+            renderer.submit_frame(job.pose(start + i), f, false);
             renderer.finish();
             wall.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
           }
@@ -233,6 +246,9 @@ void add_bench_command(CLI::App& app, std::function<int()>& action) {
   cmd->add_option("--warmup", c->warmup, "frames rendered before timing (default 3)");
   cmd->add_option("--repeat", c->repeat, "times the camera path is rendered and timed (default 10)");
   cmd->add_option("--json", c->json_out, "write the results as JSON");
+  cmd->add_flag("--steady", c->steady,
+                "time the frames that follow the warm-up along the path, with the history it built (the steady "
+                "state), instead of the path's first frames from an empty history");
   cmd->add_flag("--count-rays", c->count_rays,
                 "also render each configuration once more, untimed, counting the rays the raytrace stage casts");
   cmd->add_flag("--fma-ceiling", c->fma_ceiling,

@@ -7,7 +7,7 @@ Renders a sequence once whole, then the chunk --frame-range A:B with each
 sqrt(mean((x - y)^2) / mean(y^2)), RGB. The chunk converges to the unbroken
 run as N grows; the default pre-roll is the first N of ceil(ln 0.01 / ln(1 - alpha)).
 
-    python3 tools/preroll_eval.py --alpha 0.1 --preroll 0,4,11,22,44
+    python3 tools/eval/preroll_eval.py --alpha 0.1 --preroll 0,4,11,22,44
 """
 import argparse
 import os
@@ -17,15 +17,15 @@ import tempfile
 
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "farm"))
-import report  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "farm"))
+import evalkit  # noqa: E402
 import seams  # noqa: E402  (the farm test's metrics)
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--bin", default=os.path.join(report.ROOT, "build", "afterglow"))
-    ap.add_argument("--scene", default=os.path.join(report.ROOT, "scenes", "paper.json"))
+    ap.add_argument("--bin", default=os.path.join(evalkit.ROOT, "build", "afterglow"))
+    ap.add_argument("--scene", default=os.path.join(evalkit.ROOT, "scenes", "paper.json"))
     ap.add_argument("--size", default="64x64")
     ap.add_argument("--frames", type=int, default=72)
     ap.add_argument("--range", default="48:59", help="the chunk, A:B")
@@ -47,7 +47,7 @@ def main():
         out = os.path.join(work, "p%s_%%04d.exr" % n)
         subprocess.run(common + ["--frame-range", a.range, "--preroll", n, "--out", out], check=True,
                        stderr=subprocess.DEVNULL)
-        errs = [seams.rel_rmse(report.read_exr(out % f)[0], full[f]) for f in range(first, last + 1)]
+        errs = [seams.rel_rmse(evalkit.read_exr(out % f)[0], full[f]) for f in range(first, last + 1)]
         print("| %s | %.4f | %.4f |" % (n, errs[0], max(errs)), flush=True)
 
 

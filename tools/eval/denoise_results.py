@@ -1,14 +1,14 @@
 #!/usr/bin/env python3
 """Assembles docs/results/denoise.md, the denoise section of docs/results.md, from the
-Markdown tables tools/denoise_eval.py wrote (--md) and the clamp's bias table
-(tools/clamp_bias.py --denoise), with the image strips found in docs/results.
+Markdown tables tools/eval/denoise_eval.py wrote (--md) and the clamp's bias table
+(tools/eval/clamp_bias.py --denoise), with the image strips found in docs/results.
 
-    python3 tools/denoise_eval.py --oidn --strips docs/results --md out/denoise-moving.md
-    python3 tools/denoise_eval.py --scenes cover --paths orbit:1,truck:0.05 --oidn --strips docs/results --md out/denoise-cover.md
-    python3 tools/denoise_eval.py --still 256 --scenes paper,glass-checker --md out/denoise-still.md
-    python3 tools/denoise_eval.py --edges --md out/denoise-edges.md
-    python3 tools/clamp_bias.py --denoise --ks 1,2,3 > out/denoise-bias.md
-    python3 tools/denoise_results.py --header docs/results/denoise-header.md --summary docs/results/denoise-summary.md
+    python3 tools/eval/denoise_eval.py --oidn --strips docs/results --md out/denoise-moving.md
+    python3 tools/eval/denoise_eval.py --scenes cover --paths orbit:1,truck:0.05 --oidn --strips docs/results --md out/denoise-cover.md
+    python3 tools/eval/denoise_eval.py --still 256 --scenes paper,glass-checker --md out/denoise-still.md
+    python3 tools/eval/denoise_eval.py --edges --md out/denoise-edges.md
+    python3 tools/eval/clamp_bias.py --denoise --ks 1,2,3 > out/denoise-bias.md
+    python3 tools/eval/denoise_results.py --header docs/results/denoise-header.md --summary docs/results/denoise-summary.md
 
 The header and the summary (what the numbers say) are written by hand, as they name the machine
 and read the tables; this script only puts the pieces in order, so that a new run's tables replace
@@ -17,7 +17,7 @@ the old ones.
 import argparse
 import os
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def main():

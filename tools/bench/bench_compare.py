@@ -9,9 +9,9 @@ all of them alike (this machine's timings swing 20-50 % between runs). Prints a
 Markdown table of each stage's median over rounds of the runs' median frames, the
 fastest run, and the speed-up against the first variant.
 
-    python3 tools/bench_compare.py --scenes scenes/paper.json --rounds 4 \\
+    python3 tools/bench/bench_compare.py --scenes scenes/paper.json --rounds 4 \\
         --variant "LP_NUM_THREADS=2 --tile-order linear" --variant "LP_NUM_THREADS=2 --tile-order spread"
-    python3 tools/bench_compare.py --variant=--generic --variant= --scenes scenes/diffuse.json
+    python3 tools/bench/bench_compare.py --variant=--generic --variant= --scenes scenes/diffuse.json
 """
 import argparse
 import json

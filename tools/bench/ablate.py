@@ -11,9 +11,9 @@ prints each stage's median over rounds and the difference from the unedited
 build. The images of an ablated build are wrong by design: only its times mean
 anything.
 
-    python3 tools/ablate.py --list
-    python3 tools/ablate.py --build-only /tmp/ablated --ablation extra-partial-full-count   # a build for --bin
-    python3 tools/ablate.py --rounds 5 --ablation raytrace-no-store \\
+    python3 tools/bench/ablate.py --list
+    python3 tools/bench/ablate.py --build-only /tmp/ablated --ablation extra-partial-full-count   # a build for --bin
+    python3 tools/bench/ablate.py --rounds 5 --ablation raytrace-no-store \\
         --ablation accumulate-no-history-store --ablation accumulate-no-count-store
 """
 import argparse
@@ -26,7 +26,7 @@ import subprocess
 import sys
 import tempfile
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 # name: (shader, text, replacement, what it measures)
 ABLATIONS = {
