@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Every figure of the stage-cost goals, measured in one run, interleaved.
 
-Each round measures, in turn: our raytrace stage and Mitsuba 3 on the same scene
+Each round measures, in turn: our render and Mitsuba 3 on the same scene at 16 spp a call
 with light sampling on and off (as tools/bench/peer_bench.py), the stages of a
 reprojecting sequence under camera motion (`afterglow bench`), and the viewer's
 steady frame rate at two sizes under Xvfb (its `steady:` line, which leaves out
@@ -70,8 +70,9 @@ def main():
     for r in range(a.rounds):
         if have_peer:
             for lights in ("on", "off"):
-                o, driver = peer_bench.ours(a.exe, a.scene, "1280x720", 1, lights, a.frames)
-                p = peer_bench.peer(a.scene, "1280x720", 1, lights, a.frames)[0]
+                # At equal work: 16 spp a call on both sides (Mitsuba's launch cost amortised), wall time.
+                o, _, driver = peer_bench.ours(a.exe, a.scene, "1280x720", 16, lights, a.frames)
+                p = peer_bench.peer(a.scene, "1280x720", 16, lights, a.frames)[0]
                 rows["peer_" + lights].append(o / p)
         s = stages(a.exe, a.scene, "1280x720", a.frames)
         rows["rt"].append(s["raytrace"])
@@ -97,9 +98,9 @@ def main():
         print("| %s | %s | %s | %s |" % (name, value, goal, "yes" if ok else "no"))
 
     if have_peer:
-        row("raytrace samples/s with light sampling, against Mitsuba `path` (1280x720, 1 spp)",
+        row("samples/s with light sampling, against Mitsuba `path` (1280x720, 16 spp a call, wall on both sides)",
             "%.2fx" % med["peer_on"], ">= 2.0x", med["peer_on"] >= 2.0)
-        row("raytrace samples/s without light sampling, against Mitsuba following the ray only",
+        row("samples/s without light sampling, against Mitsuba following the ray only (the same)",
             "%.2fx" % med["peer_off"], ">= 2.5x", med["peer_off"] >= 2.5)
     row("accumulate (reproject, orbit 1 degree a frame, 1280x720) / raytrace",
         "%.0f %% (%.1f / %.1f ms)" % (100 * med["acc"], med["acc_ms"], med["rt"]), "<= 10 %", med["acc"] <= 0.10)
