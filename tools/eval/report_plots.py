@@ -40,9 +40,13 @@ def _plt():
         return None, None
 
 
-def _log_axes(ax, ticker):
+def _width(panels):
+    return max(9.0, 4.6 * panels)
+
+
+def _log_axes(ax, ticker, axes="xy"):
     # Labels at 1, 2 and 5 of each decade, none at the minor ticks: they do not run into each other.
-    for axis in (ax.xaxis, ax.yaxis):
+    for axis in [ax.xaxis] * ("x" in axes) + [ax.yaxis] * ("y" in axes):
         axis.set_major_locator(ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
         axis.set_major_formatter(ticker.FuncFormatter(lambda v, _: "%g" % v))
         axis.set_minor_formatter(ticker.NullFormatter())
@@ -75,7 +79,7 @@ def figures(a, rows, frame_rows, meta):
         paths = meta["paths"]
         main = [r for r in rows if r["scene"] == scene and r["size"] == size]
         # Error against time, light sampling on.
-        fig, axes = plt.subplots(1, len(paths), figsize=(4.6 * len(paths), 4.0), squeeze=False)
+        fig, axes = plt.subplots(1, len(paths), figsize=(_width(len(paths)), 4.0), squeeze=False)
         handles = {}
         for ax, path in zip(axes[0], paths):
             on = [r for r in main if r["path"] == path and r["light_sampling"] == "on"]
@@ -89,7 +93,7 @@ def figures(a, rows, frame_rows, meta):
             ax.set_title("%s, %s" % (scene, path), fontsize=10)
             ax.set_xlabel("GPU ms per frame (median of rounds; bars: min-max)", fontsize=8)
             ax.set_ylabel("relMSE, frames %d-%d" % (n - win + 1, n), fontsize=8)
-        fig.legend(handles=list(handles.values()), labels=list(handles), loc="lower center", ncol=4, fontsize=8,
+        fig.legend(handles=list(handles.values()), labels=list(handles), loc="lower center", ncol=3, fontsize=8,
                    frameon=False)
         fig.suptitle("Error against run time, light sampling on (%s, %s; numbers: spp)" % (size, meta["device"].split(" (")[0]),
                      fontsize=10)
@@ -99,7 +103,7 @@ def figures(a, rows, frame_rows, meta):
         # Light sampling off against on.
         off_paths = [p for p in paths if any(r["path"] == p and r["light_sampling"] == "off" for r in main)]
         if off_paths:
-            fig, axes = plt.subplots(1, len(off_paths), figsize=(4.6 * len(off_paths), 4.0), squeeze=False)
+            fig, axes = plt.subplots(1, len(off_paths), figsize=(_width(len(off_paths)), 4.0), squeeze=False)
             handles = {}
             for ax, path in zip(axes[0], off_paths):
                 for lights, colour_none, colour_rp in (("on", "tab:red", "tab:green"), ("off", "tab:gray", "tab:cyan")):
@@ -124,7 +128,7 @@ def figures(a, rows, frame_rows, meta):
             figs["off-" + scene] = _save(fig, a, "light-off-%s.png" % scene, plt)
 
         # Error over the frames, 1 spp, light sampling on.
-        fig, axes = plt.subplots(1, len(paths), figsize=(4.6 * len(paths), 3.8), squeeze=False)
+        fig, axes = plt.subplots(1, len(paths), figsize=(_width(len(paths)), 3.8), squeeze=False)
         handles = {}
         for ax, path in zip(axes[0], paths):
             fr = [r for r in frame_rows if r["scene"] == scene and r["path"] == path and r["size"] == size
@@ -144,13 +148,11 @@ def figures(a, rows, frame_rows, meta):
             ax.axvspan(win + 0.5, n - win + 0.5, color="0.92", lw=0)
             ax.text((n + 1) / 2, 0.5, "not written", transform=ax.get_xaxis_transform(), ha="center", fontsize=7,
                     color="0.5")
-            ax.yaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _: "%g" % v))
-            ax.yaxis.set_minor_formatter(ticker.NullFormatter())
-            ax.grid(True, which="major", alpha=0.3)
+            _log_axes(ax, ticker, "y")
             ax.set_title("%s, %s, 1 spp" % (scene, path), fontsize=10)
             ax.set_xlabel("frame (from 1)", fontsize=8)
             ax.set_ylabel("relMSE", fontsize=8)
-        fig.legend(handles=list(handles.values()), labels=list(handles), loc="lower center", ncol=4, fontsize=8,
+        fig.legend(handles=list(handles.values()), labels=list(handles), loc="lower center", ncol=3, fontsize=8,
                    frameon=False)
         fig.suptitle("Error over the frames of each path, light sampling on (%s)" % size, fontsize=10)
         fig.tight_layout(rect=(0, 0.13, 1, 0.94))
@@ -167,17 +169,18 @@ def figures(a, rows, frame_rows, meta):
             group, variant = key.rsplit(" ", 1)
             ages = sorted(int(k) for k in rec if int(k) > 0)
             extra = "extra" in variant
-            ax.semilogy(ages, [rec[str(k)] for k in ages], color=colours[groups.index(group) % len(colours)],
-                        marker="s" if extra else "o", ls="--" if extra else "-", ms=4,
-                        label="%s, %s" % (group, variant))
+            colour = colours[groups.index(group) % len(colours)]
+            ax.semilogy(ages, [rec[str(k)] for k in ages], color=colour, marker="s" if extra else "o",
+                        ls="--" if extra else "-", ms=4, label="%s, %s" % (group, variant))
+            if "0" in rec and not extra:
+                # What they recover to: the pixels with 10 frames of history or more.
+                ax.axhline(rec["0"], color=colour, ls=":", lw=1)
         ax.set_xlabel("frames since the pixels were revealed (1: the frame they appear)", fontsize=8)
         ax.set_ylabel("relMSE of those pixels, clipped at 1 a pixel", fontsize=8)
         ax.set_xticks(range(1, max(int(k) for r in recovery.values() for k in r) + 1))
-        ax.yaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _: "%g" % v))
-        ax.yaxis.set_minor_formatter(ticker.NullFormatter())
-        ax.grid(True, which="major", alpha=0.3)
+        _log_axes(ax, ticker, "y")
         ax.set_title("Recovery of revealed pixels\n(reproject, 1 spp, alpha %s, light sampling on; dashed: 4 extra "
-                     "samples)" % meta["alpha"], fontsize=9)
+                     "samples; dotted: pixels with 10 frames of history or more)" % meta["alpha"], fontsize=9)
         ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5), frameon=False)
         fig.tight_layout()
         figs["recovery"] = _save(fig, a, "recovery.png", plt)
@@ -215,7 +218,7 @@ def strips(a, images):
 
 def _save(fig, a, name, plt):
     path = os.path.join(a.out, name)
-    fig.savefig(path + ".tmp.png", dpi=110)
+    fig.savefig(path + ".tmp.png", dpi=110, bbox_inches="tight")  # nothing outside the canvas is cut
     os.replace(path + ".tmp.png", path)
     plt.close(fig)
     return name
