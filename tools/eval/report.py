@@ -39,7 +39,8 @@ RECOVERY_TRACK = 5  # frames a revealed pixel is followed in the recovery figure
 REF_SEED = 1000003
 # A method's row is named by all of these (report_answers.row requires every one).
 KEYS = ("scene", "path", "size", "light_sampling", "spp", "accumulate", "alpha", "reproject", "extra_spp", "denoise")
-METRICS = ("relmse", "rmse", "psnr", "flip", "diffuse", "specular", "rejected", "rejected_fraction", "revealed")
+METRICS = ("relmse", "rmse", "flip", "diffuse", "specular", "rejected", "rejected_fraction", "revealed")
+FLIP_EVERY = 4  # FLIP costs about 0.3 s a 320x180 frame: every 4th frame of the steady window, from its last
 WINDOWS = ("transient", "steady")
 
 
@@ -135,15 +136,15 @@ class Scenes:
         return self.revealed[key]
 
 
-def frame_errors(a, sc, c, frame, image, ref):
+def frame_errors(a, sc, c, frame, image, ref, with_flip):
     rgb, mask, _ = image
     cls = sc.classes_of(c["scene"], c["path"], c["size"], frame)
     rejected = (mask < 0.5) if mask is not None else None
     revealed = sc.revealed_at(c["scene"], c["path"], c["size"], frame)
     rel, rmse = ek.metrics(rgb, ref, None)
     return {
-        "relmse": rel, "rmse": rmse, "psnr": ek.psnr(rgb, ref),
-        "flip": ek.flip_error(rgb, ref) if a.flip else float("nan"),
+        "relmse": rel, "rmse": rmse,
+        "flip": ek.flip_error(rgb, ref) if a.flip and with_flip else float("nan"),
         "diffuse": ek.metrics(rgb, ref, cls == 1)[0], "specular": ek.metrics(rgb, ref, cls == 2)[0],
         "rejected": ek.metrics(rgb, ref, rejected)[0] if rejected is not None else float("nan"),
         "rejected_fraction": float(rejected.mean()) if rejected is not None else float("nan"),
@@ -169,20 +170,23 @@ def measure_errors(a, engine, sc, configs):
         p = sc.load(c["scene"])[0]
         m = method_of(c)
         spp, lights = c["spp"], c["light_sampling"]
+        layers = c["accumulate"] != "none"  # the mask and count of the history
         # The window's size: the steady window only (its references cost 4x).
         wins = win if c["size"] == a.size else {"steady": win["steady"]}
         images = {}
         if "transient" in wins:
-            images.update(engine.frames(p, c["path"], win["transient"][-1] + 1, c["size"], spp, m, 1, lights))
+            images.update(engine.frames(p, c["path"], win["transient"][-1] + 1, c["size"], spp, m, 1, lights,
+                                        layers=layers))
         # The steady window with the same seed: the frames before it are the same frames, rendered unwritten
         # (none without them: its frames are independent).
         images.update(engine.frames(p, c["path"], a.frames, c["size"], spp, m, 1, lights, first=win["steady"][0],
-                                    preroll=0 if c["accumulate"] == "none" else None))
+                                    preroll=0 if c["accumulate"] == "none" else None, layers=layers))
         errs = {}
         for wname, frames in wins.items():
             for i in frames:
                 ref = sc.reference(c["scene"], c["path"], c["size"], i)
-                e = frame_errors(a, sc, c, i, images[i], ref)
+                e = frame_errors(a, sc, c, i, images[i], ref,
+                                 wname == "steady" and (win["steady"][-1] - i) % FLIP_EVERY == 0)
                 frame_rows.append(dict(c, window=wname, frame=i, **e))
                 if tracked(a, c):
                     errs[i] = ek.clipped_error(images[i][0], ref)

@@ -320,7 +320,8 @@ def write_page(a, rows, meta, answers_, figures):
             meta["time_frames"], meta["time_warmup"], meta["seconds"], meta["error_seconds"],
             meta["references_rendered"], meta["reference_seconds"], meta["references_cached"],
             ", ".join("%s %s" % (k, fmt(v, 2)) for k, v in meta["reference_noise"].items())))
-    L.append("relMSE = mean((x - ref)^2 / (ref^2 + 0.01)); FLIP is flip-evaluator's mean LDR-FLIP. Masks: *diffuse* "
+    L.append("relMSE = mean((x - ref)^2 / (ref^2 + 0.01)); FLIP is flip-evaluator's mean LDR-FLIP, over every 4th frame of "
+             "the steady window counted from its last (it costs about 0.3 s a 320x180 frame). Masks: *diffuse* "
              "and *mirror + glass* by the first hit of a CPU ray cast; *revealed*: pixels that ray cast finds hidden "
              "from, or outside, the previous camera, in the frame they appear (clipped at 1 a pixel). The defaults "
              "lead: light sampling on, reproject `chain` with 4 extra samples (`--extra-spp 4`), alpha 0.1. Data: "
@@ -328,6 +329,13 @@ def write_page(a, rows, meta, answers_, figures):
              "[`timings.csv`](%s/timings.csv), [`answers.json`](%s/answers.json) (every figure below with its rows "
              "and recipe; `tests/check_report.py` recomputes them).\n" % (rel, rel, rel, rel))
     L.append("\n## What the numbers say\n")
+    L.append("The paper claims that accumulation lowers noise more cheaply than more samples a pixel; that "
+             "reprojection keeps accumulation valid while the camera moves; that reflections and refractions "
+             "reproject badly and disoccluded pixels stay noisy (its own limits); and that the method suits real "
+             "time. Each answer below is one claim on one scene and camera path, from rows of one mode (light "
+             "sampling on, the default, unless the answer is about light sampling), and says whether it holds "
+             "here. Denoising and light sampling go past the paper. Equal-error and equal-time figures are "
+             "interpolated in log-log along one method's spp, only between measured points.\n")
     for scene in meta["scenes"]:
         L.append("\n### %s\n" % scene)
         for x in answers_:
