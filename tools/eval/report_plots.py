@@ -53,6 +53,21 @@ def _log_axes(ax, ticker, axes="xy"):
     ax.grid(True, which="major", alpha=0.3)
 
 
+def _time_axes(ax, ticker, title, ylabel):
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    _log_axes(ax, ticker)
+    ax.set_title(title, fontsize=10)
+    ax.set_xlabel("GPU ms per frame (median of rounds; bars: min-max)", fontsize=8)
+    ax.set_ylabel(ylabel, fontsize=8)
+
+
+def _legend(fig, handles, ncol):
+    """Below the panels, outside the data."""
+    fig.legend(handles=list(handles.values()), labels=list(handles), loc="lower center", ncol=ncol, fontsize=8,
+               frameon=False)
+
+
 def _pareto(ax, rows, colour, marker, label, hollow=False, ls="-"):
     rs = sorted(rows, key=lambda r: int(r["spp"]))
     if not rs:
@@ -87,16 +102,10 @@ def figures(a, rows, frame_rows, meta):
                 h = _pareto(ax, [r for r in on if match(r)], colour, marker, name)
                 if h is not None:
                     handles[name] = h
-            ax.set_xscale("log")
-            ax.set_yscale("log")
-            _log_axes(ax, ticker)
-            ax.set_title("%s, %s" % (scene, path), fontsize=10)
-            ax.set_xlabel("GPU ms per frame (median of rounds; bars: min-max)", fontsize=8)
-            ax.set_ylabel("relMSE, frames %d-%d" % (n - win + 1, n), fontsize=8)
-        fig.legend(handles=list(handles.values()), labels=list(handles), loc="lower center", ncol=3, fontsize=8,
-                   frameon=False)
-        fig.suptitle("Error against run time, light sampling on (%s, %s; numbers: spp)" % (size, meta["device"].split(" (")[0]),
-                     fontsize=10)
+            _time_axes(ax, ticker, "%s, %s" % (scene, path), "relMSE, frames %d-%d" % (n - win + 1, n))
+        _legend(fig, handles, 3)
+        fig.suptitle("Error against run time, light sampling on (%s, %s; numbers: spp)" % (
+            size, meta["device"].split(" (")[0]), fontsize=10)
         fig.tight_layout(rect=(0, 0.12, 1, 0.94))
         figs["time-" + scene] = _save(fig, a, "error-vs-time-%s.png" % scene, plt)
 
@@ -115,14 +124,8 @@ def figures(a, rows, frame_rows, meta):
                                     ls="-" if lights == "on" else "--")
                         if h is not None:
                             handles[label] = h
-                ax.set_xscale("log")
-                ax.set_yscale("log")
-                _log_axes(ax, ticker)
-                ax.set_title("%s, %s" % (scene, path), fontsize=10)
-                ax.set_xlabel("GPU ms per frame", fontsize=8)
-                ax.set_ylabel("relMSE, frames %d-%d" % (n - win + 1, n), fontsize=8)
-            fig.legend(handles=list(handles.values()), labels=list(handles), loc="lower center", ncol=2, fontsize=8,
-                       frameon=False)
+                _time_axes(ax, ticker, "%s, %s" % (scene, path), "relMSE, frames %d-%d" % (n - win + 1, n))
+            _legend(fig, handles, 2)
             fig.suptitle("Light sampling off (the paper's tracer) against on (%s; numbers: spp)" % size, fontsize=10)
             fig.tight_layout(rect=(0, 0.16, 1, 0.93))
             figs["off-" + scene] = _save(fig, a, "light-off-%s.png" % scene, plt)
@@ -152,8 +155,7 @@ def figures(a, rows, frame_rows, meta):
             ax.set_title("%s, %s, 1 spp" % (scene, path), fontsize=10)
             ax.set_xlabel("frame (from 1)", fontsize=8)
             ax.set_ylabel("relMSE", fontsize=8)
-        fig.legend(handles=list(handles.values()), labels=list(handles), loc="lower center", ncol=3, fontsize=8,
-                   frameon=False)
+        _legend(fig, handles, 3)
         fig.suptitle("Error over the frames of each path, light sampling on (%s)" % size, fontsize=10)
         fig.tight_layout(rect=(0, 0.13, 1, 0.94))
         figs["frames-" + scene] = _save(fig, a, "error-over-frames-%s.png" % scene, plt)
