@@ -373,7 +373,7 @@ def parse_args(argv=None):
         a.scenes, a.paths = ["paper"], ["static", "orbit:2"]
         a.none_spp, a.still_extra_spp, a.spp, a.off_spp = [1, 2, 4], [], [1, 2], [1, 4]
         a.light_off_paths, a.realtime_paths = ["static"], ["orbit:2"]
-        a.time_frames, a.time_warmup = 8, 8
+        a.time_frames = 8
         a.out = a.out or os.path.join(ek.ROOT, "out", "report-quick")
     else:
         a.size, a.realtime_size, a.frames, a.window, a.ref_spp = "320x180", "640x360", 64, 16, 1024
@@ -382,11 +382,12 @@ def parse_args(argv=None):
         a.none_spp, a.still_extra_spp, a.spp, a.off_spp = [1, 2, 4, 8, 16], [32], [1, 2, 4], [1, 4, 16]
         a.light_off_paths = [p for p in a.paths if p in ("static", "orbit:1")]
         a.realtime_paths = [p for p in a.paths if p in ("static", "orbit:1")]
-        a.time_frames, a.time_warmup = 8, 40
+        a.time_frames = 8
         a.out = a.out or os.path.join(ek.ROOT, "docs", "results")
         if not subset:
             a.docs = a.docs or os.path.join(ek.ROOT, "docs", "results.md")
     a.alpha = "0.1"  # the binary's default, and the paper's
+    a.time_warmup = a.frames - a.window  # the timed frames are the steady window's first
     return a
 
 
