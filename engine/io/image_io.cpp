@@ -5,14 +5,31 @@
 #include <ImfHeader.h>
 #include <ImfInputFile.h>
 #include <ImfOutputFile.h>
+#include <ImfThreading.h>
 #include <stb/stb_image_write.h>
 
+#include <algorithm>
 #include <stdexcept>
+#include <thread>
 
 #include "io/atomic_file.h"
 #include "util/error.h"
 
 namespace ag::io {
+namespace {
+
+// OpenEXR compresses a file's blocks of lines on its global thread pool, which has no threads
+// unless asked: one thread a core (ZIP of a 320x180 frame with its layers took 85 ms on one).
+int exr_threads() {
+  static const int n = [] {
+    const int t = std::max(1, int(std::thread::hardware_concurrency()));
+    Imf::setGlobalThreadCount(t);
+    return t;
+  }();
+  return n;
+}
+
+}  // namespace
 
 void write_exr(const std::string& path, uint32_t width, uint32_t height, const std::vector<float>& rgba,
                const std::vector<float>& z) {
@@ -29,7 +46,7 @@ void write_exr(const std::string& path, uint32_t width, uint32_t height, const s
       if (!z.empty())
         fb.insert("Z", Imf::Slice(Imf::FLOAT, const_cast<char*>(reinterpret_cast<const char*>(z.data())),
                                   sizeof(float), sizeof(float) * width));
-      Imf::OutputFile file(temp.c_str(), header);
+      Imf::OutputFile file(temp.c_str(), header, exr_threads());
       file.setFrameBuffer(fb);
       file.writePixels(int(height));
     } catch (const std::exception& e) {
@@ -51,7 +68,7 @@ void write_exr_layers(const std::string& path, uint32_t width, uint32_t height, 
           fb.insert(name, Imf::Slice(Imf::FLOAT, base, layer.stride * sizeof(float),
                                      size_t(layer.stride) * sizeof(float) * width));
         }
-      Imf::OutputFile file(temp.c_str(), header);
+      Imf::OutputFile file(temp.c_str(), header, exr_threads());
       file.setFrameBuffer(fb);
       file.writePixels(int(height));
     } catch (const std::exception& e) {

@@ -171,8 +171,9 @@ def measure_errors(a, engine, sc, configs):
         m = method_of(c)
         spp, lights = c["spp"], c["light_sampling"]
         layers = c["accumulate"] != "none"  # the mask and count of the history
-        # The window's size: the steady window only (its references cost 4x).
-        wins = win if c["size"] == a.size else {"steady": win["steady"]}
+        # The window's size: the steady window only (its references cost 4x). Without accumulation the
+        # frames are independent, so the transient is the steady state: the steady window only too.
+        wins = win if c["size"] == a.size and c["accumulate"] != "none" else {"steady": win["steady"]}
         images = {}
         if "transient" in wins:
             images.update(engine.frames(p, c["path"], win["transient"][-1] + 1, c["size"], spp, m, 1, lights,
@@ -387,7 +388,9 @@ def parse_args(argv=None):
         if not subset:
             a.docs = a.docs or os.path.join(ek.ROOT, "docs", "results.md")
     a.alpha = "0.1"  # the binary's default, and the paper's
-    a.time_warmup = a.frames - a.window  # the timed frames are the steady window's first
+    # The timed frames follow a window's worth of frames along the path: by then the history that the
+    # extra stage looks at has settled (bench --steady after 16 and after 48 frames: about the same extra ms).
+    a.time_warmup = a.window
     return a
 
 
