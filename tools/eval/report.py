@@ -62,9 +62,12 @@ def plan(a):
             for spp in a.none_spp + (a.still_extra_spp if not moving else []):
                 add("on", spp, "none")
             for spp in a.spp:
-                for dn in ("off", "svgf"):
-                    add("on", spp, "reproject", al, "chain", 4, dn)
-            add("on", 1, "reproject", "auto", "chain", 4)
+                add("on", spp, "reproject", al, "chain", 4)
+            for spp in a.denoise_spp:
+                add("on", spp, "reproject", al, "chain", 4, "svgf")
+            if not moving:
+                # auto: a running mean while still (while moving it is alpha 0.1's floor).
+                add("on", 1, "reproject", "auto", "chain", 4)
             if moving:
                 add("on", 1, "plain", al, "-", 0)
                 add("on", 1, "reproject", al, "paper", 0)
@@ -359,7 +362,9 @@ def parse_args(argv=None):
     p.add_argument("--docs", default=None, help="the Markdown page (default docs/results.md; none with --quick "
                                                 "or a subset unless given)")
     p.add_argument("--cache", default=os.path.join(ek.ROOT, "out", "reference-cache"))
-    p.add_argument("--rounds", type=int, default=3, help="timing rounds, interleaved over all methods (>= 3)")
+    p.add_argument("--rounds", type=int, default=4,
+                   help="timing rounds, interleaved over all methods (at least 3; this machine's timings swing "
+                        "20-50 %% and a whole round can run at half speed, so the default is 4)")
     p.add_argument("--no-flip", dest="flip", action="store_false")
     p.add_argument("--replot", action="store_true",
                    help="the plots, answers and page again from the CSVs of the last run (no rendering)")
@@ -373,6 +378,7 @@ def parse_args(argv=None):
         a.size, a.realtime_size, a.frames, a.window, a.ref_spp = "64x36", "96x54", 16, 6, 256
         a.scenes, a.paths = ["paper"], ["static", "orbit:2"]
         a.none_spp, a.still_extra_spp, a.spp, a.off_spp = [1, 2, 4], [], [1, 2], [1, 4]
+        a.denoise_spp = [1, 2]
         a.light_off_paths, a.realtime_paths = ["static"], ["orbit:2"]
         a.time_frames = 8
         a.out = a.out or os.path.join(ek.ROOT, "out", "report-quick")
@@ -381,6 +387,7 @@ def parse_args(argv=None):
         a.scenes = a.scenes.split(",") if a.scenes else ["paper", "glass-checker"]
         a.paths = a.paths.split(",") if a.paths else ["static", "orbit:1", "truck:0.03"]
         a.none_spp, a.still_extra_spp, a.spp, a.off_spp = [1, 2, 4, 8, 16], [32], [1, 2, 4], [1, 4, 16]
+        a.denoise_spp = [1, 2]
         a.light_off_paths = [p for p in a.paths if p in ("static", "orbit:1")]
         a.realtime_paths = [p for p in a.paths if p in ("static", "orbit:1")]
         a.time_frames = 8
