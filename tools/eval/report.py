@@ -318,7 +318,7 @@ def run(a):
         r2 = engine.reference(p, ek.path_pose(base, "static", 0), a.size, a.ref_spp, max_depth, REF_SEED + 1, "on")
         floor[name] = ek.metrics(r1, r2, None)[0] / 2
     total = time.time() - t_start
-    meta = {"device": device, "size": a.size, "realtime_size": a.realtime_size, "frames": a.frames,
+    meta = {"device": device, "cpu": ek.cpu_model(), "size": a.size, "realtime_size": a.realtime_size, "frames": a.frames,
             "window": a.window, "ref_spp": a.ref_spp, "rounds": a.rounds, "time_frames": a.time_frames,
             "time_warmup": a.time_warmup, "alpha": a.alpha, "scenes": a.scenes, "paths": a.paths,
             "seconds": total, "error_seconds": t_err, "reference_seconds": engine.reference_seconds,
@@ -362,9 +362,9 @@ def parse_args(argv=None):
     p.add_argument("--docs", default=None, help="the Markdown page (default docs/results.md; none with --quick "
                                                 "or a subset unless given)")
     p.add_argument("--cache", default=os.path.join(ek.ROOT, "out", "reference-cache"))
-    p.add_argument("--rounds", type=int, default=4,
-                   help="timing rounds, interleaved over all methods (at least 3; this machine's timings swing "
-                        "20-50 %% and a whole round can run at half speed, so the default is 4)")
+    p.add_argument("--rounds", type=int, default=3,
+                   help="timing rounds, interleaved over all methods (at least 3; a whole round can run at half "
+                        "speed on a shared machine, where 4 or 5 give a steadier median)")
     p.add_argument("--no-flip", dest="flip", action="store_false")
     p.add_argument("--replot", action="store_true",
                    help="the plots, answers and page again from the CSVs of the last run (no rendering)")
@@ -373,7 +373,8 @@ def parse_args(argv=None):
         p.error("--rounds: at least 3 (a configuration's time is the median of its rounds)")
     subset = bool(a.scenes or a.paths)
     a.command = "python3 tools/eval/report.py" + (" --quick" if a.quick else "") + \
-        ("" if not a.scenes else " --scenes " + a.scenes) + ("" if not a.paths else " --paths " + a.paths)
+        ("" if not a.scenes else " --scenes " + a.scenes) + ("" if not a.paths else " --paths " + a.paths) + \
+        ("" if a.rounds == 3 else " --rounds %d" % a.rounds)
     if a.quick:
         a.size, a.realtime_size, a.frames, a.window, a.ref_spp = "64x36", "96x54", 16, 6, 256
         a.scenes, a.paths = ["paper"], ["static", "orbit:2"]
