@@ -21,6 +21,8 @@ import sys
 import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.join(ROOT, "tools", "eval"))
+import evalkit  # noqa: E402  (cpu_model)
 
 
 def ours(exe, scene, size, spp, lights, frames):
@@ -45,17 +47,6 @@ def peer(scene, size, spp, lights, frames):
     return d["msamples_per_s"], d["renderer"], d["integrator"]
 
 
-def cpu_model():
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return "unknown CPU"
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--exe", default=os.path.join(ROOT, "build", "afterglow"))
@@ -78,10 +69,10 @@ def main():
             p, names["peer"], names["peer-" + lights] = peer(a.scene, a.size, spp, lights, a.frames)
             res[c]["peer"].append(p)
         print("round %d/%d done" % (r + 1, a.rounds), file=sys.stderr)
-    print("%s, %s, %d rounds x %d frames after 2 of warm-up, interleaved, medians over rounds; %s, %d CPUs. Ours: %s "
+    print("%s, %s, %d rounds x %d frames after 2 of warm-up, interleaved, medians over rounds; %s. Ours: %s "
           "(wall: a frame from submit to finish, without accumulation; GPU: the raytrace stage's timestamps); peer: "
           "%s (wall time of one mi.render call).\n" % (
-              os.path.basename(a.scene), a.size, a.rounds, a.frames, cpu_model(), os.cpu_count(), names["ours"],
+              os.path.basename(a.scene), a.size, a.rounds, a.frames, evalkit.cpu_model(), names["ours"],
               names["peer"]))
     print("| light sampling | spp a call | ours Msamples/s, wall | ours Msamples/s, GPU | Mitsuba integrator | "
           "Mitsuba Msamples/s, wall | ours / Mitsuba, wall | ours (GPU) / Mitsuba |")
