@@ -437,6 +437,24 @@ TEST_F(Cli, DumpCountsChainReprojectionAndItsFallbacks) {
 
 }  // namespace
 
+// bench --steady times the frames after the warm-up along the path, so a camera-path file must hold
+// them all; the JSON says which frames were timed.
+TEST_F(Cli, BenchSteadyNeedsThePathsFramesAndSaysSo) {
+  std::string scene = write("scene.json", kScene);
+  std::string cam = write("scene-two.json", R"({"format": "afterglow-camera-path", "version": 1, "frames": [
+    {"position": [0, 1, 4], "look_at": [0, 0.5, 0], "up": [0, 1, 0], "vfov": 40},
+    {"position": [0.1, 1, 4], "look_at": [0, 0.5, 0], "up": [0, 1, 0], "vfov": 40}]})");
+  expect_bad_input("bench " + scene + " --camera-path " + cam + " --steady --warmup 2 --frames 2",
+                   {"--steady", "scene-two.json"});
+  Result r = run("bench " + scene + " --size 16x9 --camera-path orbit:1 --accumulate reproject --steady --warmup 2 "
+                 "--frames 2 --repeat 1 --json " + path("steady.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::ifstream in(path("steady.json"));
+  auto j = nlohmann::json::parse(in);
+  EXPECT_TRUE(j["steady"].get<bool>());
+  EXPECT_GT(j["configs"][0]["accumulate_ms"]["median"].get<double>(), 0.0);
+}
+
 // bench --count-rays counts what the raytrace stage casts: looking straight
 // up at the sky every path is the camera ray alone (exactly width x height x
 // spp a frame, no shadow ray); looking at the scene there are bounces, and
