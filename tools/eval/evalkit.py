@@ -217,24 +217,6 @@ def cpu_model():
 # Driving the engine.
 
 
-def cpu_model():
-    """lscpu's model name, family and model, from /proc/cpuinfo, and the count of CPUs."""
-    info = {}
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                k, _, v = line.partition(":")
-                info.setdefault(k.strip(), v.strip())
-    except OSError:
-        return "unknown CPU"
-    return "%s (family %s, model %s), %d CPUs" % (info.get("model name", "?"), info.get("cpu family", "?"),
-                                                  info.get("model", "?"), os.cpu_count() or 0)
-
-
-# ----------------------------------------------------------------------------
-# Driving the engine.
-
-
 def scene_camera(scene):
     """The scene file's camera as a pose, and its path segments."""
     cam = scene["camera"]
