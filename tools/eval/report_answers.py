@@ -43,14 +43,23 @@ def find(rows, **keys):
         raise
 
 
-def interp(points, target):
-    """x where y reaches target along points [(x, y), ...] in spp order, log-log between the first
-    consecutive pair that brackets it; None outside the measured range (no extrapolation)."""
-    for (x0, y0), (x1, y1) in zip(points, points[1:]):
+def bracket(points, target):
+    """The first k whose pair points[k], points[k + 1] brackets target in y; None if none does."""
+    for k, ((x0, y0), (x1, y1)) in enumerate(zip(points, points[1:])):
         if min(y0, y1) <= target <= max(y0, y1) and min(x0, x1, y0, y1, target) > 0:
-            t = 0.0 if y0 == y1 else (math.log(target) - math.log(y0)) / (math.log(y1) - math.log(y0))
-            return math.exp(math.log(x0) + t * (math.log(x1) - math.log(x0)))
+            return k
     return None
+
+
+def interp(points, target):
+    """x where y reaches target along points [(x, y), ...] in spp order, log-log within the first
+    consecutive pair that brackets it; None outside the measured range (no extrapolation)."""
+    k = bracket(points, target)
+    if k is None:
+        return None
+    (x0, y0), (x1, y1) = points[k], points[k + 1]
+    t = 0.0 if y0 == y1 else (math.log(target) - math.log(y0)) / (math.log(y1) - math.log(y0))
+    return math.exp(math.log(x0) + t * (math.log(x1) - math.log(x0)))
 
 
 def fmt(x, digits=3):
@@ -172,10 +181,8 @@ def answers(a, rows, meta):
                                      "error (%d spp: relMSE %s at %s ms). Does not hold here." % (
                                          lo, hi, lo, x.v(nones[0], "relmse_steady"), x.v(nones[0], "ms")))
                 else:
-                    k = next(i for i in range(len(nones) - 1) if min(float(nones[i]["relmse_steady"]),
-                                                                      float(nones[i + 1]["relmse_steady"])) <=
-                             float(default["relmse_steady"]) <= max(float(nones[i]["relmse_steady"]),
-                                                                    float(nones[i + 1]["relmse_steady"])))
+                    k = bracket([(float(r["ms"]), float(r["relmse_steady"])) for r in nones],
+                                float(default["relmse_steady"]))
                     ratio = x.over(name, t, default, "ms")
                     x.text = head + ("; without accumulation (light sampling on) the same error costs %s ms per frame "
                                      "(interpolated between %d and %d spp), %s times as much. %s" % (
