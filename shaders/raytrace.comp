@@ -20,6 +20,7 @@ layout(std430, binding = kRtBindingGuide) writeonly buffer GuideBlock { uvec4 gu
 
 #include "trace.glsl"
 #include "guide.glsl"
+#include "trace_pattern.glsl"
 
 // What the denoise stage divides the colour by: the material's reflectance at
 // p, its lobes weighted by their probabilities (a dielectric's as white); 1
@@ -84,7 +85,8 @@ void trace_chain(vec3 d, Hit h, bool hit, out vec4 target, out uint chain, inout
 void main() {
   // The workgroup's tile row, in the order of RaytracePass.row_stride (a permutation of the rows).
   uint tile_row = (gl_WorkGroupID.y * pass.row_stride) % gl_NumWorkGroups.y;
-  uvec2 pix = uvec2(gl_GlobalInvocationID.x, tile_row * kTileY + gl_LocalInvocationID.y);
+  // With a trace fraction below 1 the grid covers the frame's traced pixels only.
+  uvec2 pix = traced_pixel(uvec2(gl_GlobalInvocationID.x, tile_row * kTileY + gl_LocalInvocationID.y));
   if (pix.x >= u.width || pix.y >= u.height) return;
   vec2 size = vec2(u.width, u.height);
   uint pixel_index = pix.y * u.width + pix.x;

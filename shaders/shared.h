@@ -139,6 +139,15 @@ AG_CONST kSpecAccumMask = 2;   // 1: write the mask (on frames that read it back
 AG_CONST kSpecAccumChain = 3;  // 1: the scene has specular chains and the variant reprojects them
 AG_CONST kSpecAccumColour = 4; // kReprojClip | kReprojClamp | kReprojNeighbourhood bits: the colour tests compiled in
 
+// A fraction of the pixels traced a frame (RenderSettings::trace_fraction):
+// the divisor of FrameUniforms.trace_pattern. Half: a checkerboard whose
+// colour alternates; a quarter: one pixel of every 2x2 block, the same one in
+// every block, the four in an order drawn anew every 4 frames. Either way
+// every pixel of a 2x2 block is traced within 4 frames (2 for half).
+AG_CONST kTraceAll = 1u;
+AG_CONST kTraceHalf = 2u;
+AG_CONST kTraceQuarter = 4u;
+
 AG_CONST kAccumNone = 0u;       // the stage is not recorded
 AG_CONST kAccumPlain = 1u;      // blend with the history at the same pixel
 AG_CONST kAccumReproject = 2u;  // the paper's spatiotemporal reprojection
@@ -154,6 +163,8 @@ AG_CONST kMaskChainMismatch = 64u;  // rejected: the history at the old position
 AG_CONST kMaskSolveFailed = 128u;   // rejected: the old position through the chain was not found
 AG_CONST kMaskPartial = 256u;       // with extra samples: only part of the footprint matched, and extra.comp tested the
                                     // history against the fresh samples (rejected unless kMaskAccepted is set too)
+AG_CONST kMaskUntraced = 512u;      // with a trace fraction below 1: the pixel was not traced this frame
+AG_CONST kMaskSpatial = 1024u;      // untraced and without history: the colour is the traced neighbours' (a spatial estimate)
 // Bits 16-23: the extra samples the pixel got this frame (extra.comp), at most 255.
 AG_CONST kMaskExtraShift = 16u;
 
@@ -384,7 +395,9 @@ struct FrameUniforms {
   float alpha;           // blend weight of the new sample; 0 = auto
   float alpha_floor;     // auto: the smallest weight while the camera moves
   float reject_threshold;// relative distance difference beyond which history is rejected
-  uint pad2;
+  // Which pixels the raytrace stage traces this frame (kTrace*, trace_pattern.glsl):
+  // bits 0-7 the divisor (1 every pixel, 2 half, 4 a quarter), bits 8-15 the frame's phase.
+  uint trace_pattern;
   // Sample 0 of every pixel sits at the same offset inside its pixel this
   // frame (a low-discrepancy sequence over frames): the distance image then
   // belongs to known positions, so the reprojection rebuilds exactly the

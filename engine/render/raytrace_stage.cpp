@@ -69,7 +69,7 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
       break;
     }
   st.passes = s.spp / st.samples_per_pass;
-  st.row_stride = s.spread_rows ? tile_row_stride((s.height + gpu::kTileY - 1) / gpu::kTileY) : 1;
+  st.spread_rows = s.spread_rows;
   std::vector<vk::SpecConstant>& spec = st.spec;
   spec = {
       {gpu::kSpecSphereCount, uint32_t(scene.spheres.size())},
@@ -114,8 +114,33 @@ void write_raytrace_sets(const vk::Context& ctx, RaytraceStage& st, VkDescriptor
   }
 }
 
+glm::uvec2 trace_grid(uint32_t divisor, uint32_t width, uint32_t height) {
+  if (divisor == gpu::kTraceHalf) return {(width + 1) / 2, height};
+  if (divisor == gpu::kTraceQuarter) return {(width + 1) / 2, (height + 1) / 2};
+  return {width, height};
+}
+
+uint32_t trace_phase(uint32_t divisor, uint32_t seed, uint32_t frame) {
+  if (divisor == gpu::kTraceAll) return 0;
+  // A hash of the seed and the frame's cycle (of `divisor` frames) picks the
+  // order in which the cycle visits the pixels of a 2x2 block, so that the
+  // order does not repeat in a pattern the eye picks up.
+  const uint32_t cycle = frame / divisor, step = frame % divisor;
+  uint32_t h = (seed ^ 0x85ebca6bu) * 747796405u + cycle * 2891336453u;
+  h = ((h >> ((h >> 28u) + 4u)) ^ h) * 277803737u;
+  h = (h >> 22u) ^ h;
+  if (divisor == gpu::kTraceHalf) return (step + h) & 1u;
+  static constexpr uint8_t kOrders[24][4] = {
+      {0, 1, 2, 3}, {0, 1, 3, 2}, {0, 2, 1, 3}, {0, 2, 3, 1}, {0, 3, 1, 2}, {0, 3, 2, 1},
+      {1, 0, 2, 3}, {1, 0, 3, 2}, {1, 2, 0, 3}, {1, 2, 3, 0}, {1, 3, 0, 2}, {1, 3, 2, 0},
+      {2, 0, 1, 3}, {2, 0, 3, 1}, {2, 1, 0, 3}, {2, 1, 3, 0}, {2, 3, 0, 1}, {2, 3, 1, 0},
+      {3, 0, 1, 2}, {3, 0, 2, 1}, {3, 1, 0, 2}, {3, 1, 2, 0}, {3, 2, 0, 1}, {3, 2, 1, 0}};
+  return kOrders[h % 24][step];
+}
+
 void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const RaytraceStage& st, uint32_t slot,
-                     uint32_t width, uint32_t height) {
+                     glm::uvec2 grid) {
+  const uint32_t row_stride = st.spread_rows ? tile_row_stride((grid.y + gpu::kTileY - 1) / gpu::kTileY) : 1;
   for (uint32_t p = 0; p < st.passes; ++p) {
     if (p > 0) {
       // This pass reads the mean the previous one wrote to the raw colour
@@ -124,10 +149,10 @@ void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const Raytrace
                          VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT,
                          VK_ACCESS_2_SHADER_STORAGE_READ_BIT | VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT);
     }
-    gpu::RaytracePass pc{p * st.samples_per_pass, p, st.row_stride, 0};
+    gpu::RaytracePass pc{p * st.samples_per_pass, p, row_stride, 0};
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, st.pipeline.pipeline);
     vkCmdPushConstants(cmd, st.pipeline.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(pc), &pc);
-    vk::dispatch_2d(cmd, st.pipeline, st.sets[slot], width, height, gpu::kTileX, gpu::kTileY);
+    vk::dispatch_2d(cmd, st.pipeline, st.sets[slot], grid.x, grid.y, gpu::kTileX, gpu::kTileY);
   }
 }
 

@@ -4,6 +4,7 @@
 
 #include <vulkan/vulkan.h>
 
+#include <glm/glm.hpp>
 #include <vector>
 
 #include "render/scene_buffers.h"
@@ -20,8 +21,9 @@ struct RaytraceStage {
   vk::Buffer ray_count;                   // shared.h kRayCount*: rays cast since creation (with count_rays)
   // The frame's spp as passes of equal size (shared.h kLoopBudgetPerPass).
   uint32_t samples_per_pass = 1, passes = 1;
-  // Workgroup row r traces tile row (r * row_stride) % rows (1: image order; see tile_row_stride).
-  uint32_t row_stride = 1;
+  // Workgroup row r traces tile row (r * stride) % rows, the stride coprime
+  // to the dispatch's rows (see tile_row_stride); false: image order.
+  bool spread_rows = true;
   std::vector<VkDescriptorSet> sets;      // one per frame slot
   std::vector<vk::SpecConstant> spec;     // the scene's sizes and features (the extra-sample stage takes them too)
 };
@@ -40,10 +42,16 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
 void write_raytrace_sets(const vk::Context& ctx, RaytraceStage& st, VkDescriptorPool pool,
                          const std::vector<VkBuffer>& frame_uniforms, const vk::Buffer& raw, const vk::Image& target,
                          const vk::Image& chain, const vk::Buffer& guide);
+// The raytrace dispatch's grid for a trace fraction of 1 / divisor (shared.h
+// kTrace*, as trace_pattern.glsl's trace_grid).
+glm::uvec2 trace_grid(uint32_t divisor, uint32_t width, uint32_t height);
+// Which pixels of every 2x2 block frame traces (FrameUniforms.trace_pattern's
+// phase): over each cycle of `divisor` frames, every one.
+uint32_t trace_phase(uint32_t divisor, uint32_t seed, uint32_t frame);
 // Records every pass, with the barrier between passes (each blends into the
-// raw colour the previous one wrote).
+// raw colour the previous one wrote), over the grid of the traced pixels.
 void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const RaytraceStage& st, uint32_t slot,
-                     uint32_t width, uint32_t height);
+                     glm::uvec2 grid);
 void destroy(const vk::Context& ctx, RaytraceStage& st);
 
 }  // namespace ag

@@ -253,7 +253,7 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, const FrameRecipe& 
   // accumulate, denoise, tonemap or copy): a memory barrier, as buffers carry no layout.
   vk::memory_barrier(ctx_, cmd, kCompute | kCopy, kRead | kWrite | kCopyRead, kCompute, kWrite);
   vk::begin_stage(ctx_, cmd, slot.timer, kStageRaytrace);
-  record_raytrace(ctx_, cmd, raytrace_, slot_index, w, h);
+  record_raytrace(ctx_, cmd, raytrace_, slot_index, trace_grid(trace_divisor(), w, h));
   vk::end_stage(ctx_, cmd, slot.timer, kStageRaytrace);
   slot.recorded[kStageRaytrace] = true;
   // Counting rays: this frame's atomic adds are visible to the host after its
@@ -316,6 +316,9 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, const FrameRecipe& 
       // back. Its buffers were last read by the previous frame (ordered by the
       // barrier before raytrace), and the guide written by raytrace (the
       // barrier before accumulate).
+      // With a trace fraction below 1, accumulate also wrote the guide of the
+      // pixels it did not trace (from a traced neighbour), which denoise reads.
+      if (trace_divisor() != gpu::kTraceAll) vk::memory_barrier(ctx_, cmd, kCompute, kWrite, kCompute, kRead);
       vk::ImageBarrier before_denoise[] = {
           {hist_out.image, kCompute, kWrite, kCompute, kRead | kWrite, kGeneral, kGeneral},
           before_read(hist.count[1 - p]),
@@ -446,7 +449,9 @@ void Renderer::submit_frame(const CameraPose& pose, uint32_t frame_index, bool r
   u.prev_cam_horizontal = glm::vec4(prev_basis.horizontal, 0.0f);
   u.prev_cam_vertical = glm::vec4(prev_basis.vertical, 0.0f);
   u.colour_test = glm::vec4(settings_.clip_gamma, settings_.clamp_k, settings_.fast_alpha, settings_.fast_trusted);
-  const double frame_samples = double(settings_.width) * settings_.height * settings_.spp;
+  // With a trace fraction below 1, the frame's own samples are the traced pixels'.
+  u.trace_pattern = trace_divisor() | (trace_phase(trace_divisor(), settings_.seed, frame_index) << 8);
+  const double frame_samples = double(settings_.width) * settings_.height * settings_.spp / trace_divisor();
   u.extra = glm::uvec4(settings_.extra_spp, uint32_t(std::min(4e9, settings_.extra_budget * frame_samples)),
                        settings_.spp, glm::floatBitsToUint(settings_.extra_agree));
   const uint32_t prev_frame = previous_frame_.value_or(frame_index);

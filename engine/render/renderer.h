@@ -140,6 +140,8 @@ class Renderer {
   void record_readback(VkCommandBuffer cmd, const FrameRecipe& recipe);
   FrameStats wait(Slot& slot);
   bool accumulating() const { return mode_ != 0; }
+  // This frame's trace fraction (shared.h kTrace*): every pixel without accumulation.
+  uint32_t trace_divisor() const { return accumulating() ? settings_.trace_divisor : gpu::kTraceAll; }
 
   vk::Context& ctx_;
   const Scene& scene_;

@@ -35,6 +35,9 @@ struct RenderSettings {
   float clamp_k = 8.0f;          // kReprojClamp: a new sample's luma at most k times the short history's
   float fast_alpha = 0.2f;       // the short history's blend weight (about 5 frames)
   float fast_trusted = 4.0f;     // frames of history before the short history's statistics are used
+  // The fraction of pixels the raytrace stage traces a frame, as its divisor
+  // (shared.h kTrace*: 1 every pixel, 2 half, 4 a quarter); below 1 needs accumulation.
+  uint32_t trace_divisor = 1;
   uint32_t samples_per_pass = 0; // raytrace samples per dispatch; 0 = automatic (shared.h kLoopBudgetPerPass)
   bool spread_rows = true;       // raytrace workgroups visit the tile rows in a strided order (see raytrace_stage.cpp)
   // Extra samples (extra.comp) for pixels that lose their history, or have

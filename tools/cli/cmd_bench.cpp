@@ -25,6 +25,7 @@ namespace {
 struct BenchCommand {
   RenderFlags flags;
   std::string spp_list = "1", accumulate_list = "none", alpha_list = "0.1", denoise_list = "off";
+  std::string trace_list = "1";
   uint32_t warmup = 3, repeat = 10;
   std::string json_out;
   bool count_rays = false, fma_ceiling = false, steady = false;
@@ -68,6 +69,9 @@ int run_bench(BenchCommand& c) {
   for (const auto& m : split("--accumulate", c.accumulate_list)) modes.push_back(parse_accumulate("--accumulate", m));
   std::vector<uint32_t> denoisers;
   for (const auto& d : split("--denoise", c.denoise_list)) denoisers.push_back(parse_denoise("--denoise", d));
+  std::vector<uint32_t> fractions;
+  for (const auto& t : split("--trace-fraction", c.trace_list))
+    fractions.push_back(parse_trace_fraction("--trace-fraction", t));
   std::vector<std::string> alphas = split("--alpha", c.alpha_list);
   for (const auto& a : alphas) parse_alpha("--alpha", a);
   if (!c.json_out.empty()) io::prepare_output(c.json_out);
@@ -75,6 +79,7 @@ int run_bench(BenchCommand& c) {
   RenderFlags base = c.flags;
   base.accumulate = "none";
   base.denoise = "off";
+  base.trace_fraction = "1";
   Job job = make_job(base);
   const uint32_t frames = c.flags.frames.value_or(job.path.kind == CameraPath::Kind::kFile ? job.frames : 30);
   job.settings.tonemap = true;  // a displayed frame has all three stages
@@ -115,18 +120,21 @@ int run_bench(BenchCommand& c) {
   for (uint32_t d : denoisers) denoising |= d != gpu::kDenoiseOff;
   // The denoise stage's passes: prepare, variance and the a-trous passes.
   const uint32_t denoise_dispatches = job.settings.denoise_passes + 2;
-  std::printf("%5s %-10s %6s %-7s | %-26s | %-26s | %-26s | %-26s | %9s%s%s\n", "spp", "accumulate", "alpha", "denoise",
-              "raytrace ms (med min max)", "accumulate ms", "tonemap ms", "frame wall ms", "Msamples/s",
+  std::printf("%5s %-10s %6s %-7s %5s | %-26s | %-26s | %-26s | %-26s | %9s%s%s\n", "spp", "accumulate", "alpha", "denoise",
+              "trace", "raytrace ms (med min max)", "accumulate ms", "tonemap ms", "frame wall ms", "Msamples/s",
               extra ? " | extra ms (med min max)    " : "",
               denoising ? " | denoise ms (med min max)   | per pass" : "");
 
   for (uint32_t spp : spps)
     for (uint32_t mode : modes)
       for (const auto& alpha_text : alphas)
-      for (uint32_t denoise : denoisers) {
+      for (uint32_t denoise : denoisers)
+      for (uint32_t trace : fractions) {
         if (mode == gpu::kAccumNone && alpha_text != alphas.front()) continue;  // alpha means nothing there
         if (mode == gpu::kAccumNone && denoise != gpu::kDenoiseOff) continue;  // svgf filters the history
+        if (mode == gpu::kAccumNone && trace != gpu::kTraceAll) continue;  // untraced pixels come from the history
         RenderSettings s = job.settings;
+        s.trace_divisor = trace;
         s.spp = spp;
         s.accumulate = mode;
         s.denoise = denoise;
@@ -164,7 +172,7 @@ int run_bench(BenchCommand& c) {
         Summary rt = summarise(stage[kStageRaytrace]), ac = summarise(stage[kStageAccumulate]),
                 tm = summarise(stage[kStageTonemap]), ex = summarise(stage[kStageExtra]),
                 dn = summarise(stage[kStageDenoise]), wl = summarise(wall);
-        double msps = rt.median > 0 ? double(s.width) * s.height * spp / (rt.median * 1e3) : 0.0;
+        double msps = rt.median > 0 ? double(s.width) * s.height * spp / trace / (rt.median * 1e3) : 0.0;
         auto cell = [](const Summary& x) {
           char b[64];
           if (x.median < 0)
@@ -175,9 +183,9 @@ int run_bench(BenchCommand& c) {
         };
         char per_pass[32] = "-";
         if (dn.median >= 0) std::snprintf(per_pass, sizeof(per_pass), "%8.3f", dn.median / denoise_dispatches);
-        std::printf("%5u %-10s %6s %-7s | %-26s | %-26s | %-26s | %-26s | %9.2f%s%-26s%s%-26s%s%s\n", spp,
+        std::printf("%5u %-10s %6s %-7s %5s | %-26s | %-26s | %-26s | %-26s | %9.2f%s%-26s%s%-26s%s%s\n", spp,
                     accumulate_name(mode), mode == gpu::kAccumNone ? "-" : alpha_text.c_str(), denoise_name(denoise),
-                    cell(rt).c_str(), cell(ac).c_str(), cell(tm).c_str(), cell(wl).c_str(), msps, extra ? " | " : "",
+                    trace_fraction_name(trace), cell(rt).c_str(), cell(ac).c_str(), cell(tm).c_str(), cell(wl).c_str(), msps, extra ? " | " : "",
                     extra ? cell(ex).c_str() : "", denoising ? " | " : "", denoising ? cell(dn).c_str() : "",
                     denoising ? " | " : "", denoising ? per_pass : "");
         std::fflush(stdout);
@@ -189,6 +197,7 @@ int run_bench(BenchCommand& c) {
                                   {"tonemap_ms", to_json(tm)},
                                   {"extra_ms", to_json(ex)},
                                   {"denoise", denoise_name(denoise)},
+                                  {"trace_fraction", std::stod(trace_fraction_name(trace))},
                                   {"denoise_ms", to_json(dn)},
                                   {"denoise_dispatches", denoise != gpu::kDenoiseOff ? denoise_dispatches : 0},
                                   {"frame_wall_ms", to_json(wl)},
@@ -238,6 +247,10 @@ void add_bench_command(CLI::App& app, std::function<int()>& action) {
   cmd->remove_option(cmd->get_option("--accumulate"));
   cmd->remove_option(cmd->get_option("--alpha"));
   cmd->remove_option(cmd->get_option("--denoise"));
+  cmd->remove_option(cmd->get_option("--trace-fraction"));
+  cmd->add_option("--trace-fraction", c->trace_list,
+                  "comma-separated fractions of the pixels traced a frame: 1,0.5,0.25 (default 1; below 1 only with "
+                  "accumulation)");
   cmd->add_option("--spp", c->spp_list, "comma-separated samples per pixel, e.g. 1,4,16 (default 1)");
   cmd->add_option("--accumulate", c->accumulate_list, "comma-separated modes: none,plain,reproject (default none)");
   cmd->add_option("--alpha", c->alpha_list, "comma-separated alphas, numbers or auto (default 0.1)");

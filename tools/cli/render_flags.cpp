@@ -44,6 +44,9 @@ void add_render_flags(CLI::App* cmd, RenderFlags& f) {
   cmd->add_option("--extra-agree", f.extra_agree,
                   "with extra samples: a history of which only part of the footprint matched is kept when its luma "
                   "and the fresh samples' agree within this factor (default 1.5)");
+  cmd->add_option("--trace-fraction", f.trace_fraction,
+                  "1: trace every pixel every frame (default); 0.5 or 0.25: trace that fraction, every pixel of a 2x2 "
+                  "block within 4 frames, the rest reprojected from the history (needs accumulation; docs/reprojection.md)");
   cmd->add_option("--samples-per-pass", f.samples_per_pass,
                   "raytrace samples per dispatch (default 0: automatic, at most 32768 loop iterations per pixel)");
   cmd->add_option("--tile-order", f.tile_order,
@@ -105,6 +108,17 @@ uint32_t parse_denoise(const std::string& flag, const std::string& v) {
 }
 
 const char* denoise_name(uint32_t denoise) { return denoise == gpu::kDenoiseSvgf ? "svgf" : "off"; }
+
+uint32_t parse_trace_fraction(const std::string& flag, const std::string& v) {
+  if (v == "1") return gpu::kTraceAll;
+  if (v == "0.5") return gpu::kTraceHalf;
+  if (v == "0.25") return gpu::kTraceQuarter;
+  throw InputError(flag + ": expected 1, 0.5 or 0.25, got \"" + v + "\"");
+}
+
+const char* trace_fraction_name(uint32_t divisor) {
+  return divisor == gpu::kTraceQuarter ? "0.25" : divisor == gpu::kTraceHalf ? "0.5" : "1";
+}
 
 float parse_alpha(const std::string& flag, const std::string& v) {
   if (v == "auto") return 0.0f;
@@ -221,6 +235,15 @@ Job make_job(const RenderFlags& f) {
   if (f.tile_order != "spread" && f.tile_order != "linear")
     throw InputError("--tile-order: expected spread or linear, got \"" + f.tile_order + "\"");
   s.spread_rows = f.tile_order == "spread";
+  s.trace_divisor = parse_trace_fraction("--trace-fraction", f.trace_fraction);
+  if (s.trace_divisor != gpu::kTraceAll) {
+    // The pixels not traced come from the history, and from traced neighbours.
+    if (s.accumulate == gpu::kAccumNone)
+      throw InputError("--trace-fraction: below 1 the untraced pixels come from the history; it needs --accumulate "
+                       "plain or reproject");
+    if (s.width < 2 || s.height < 2)
+      throw InputError("--trace-fraction: below 1 the image must be at least 2x2");
+  }
   return job;
 }
 

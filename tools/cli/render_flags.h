@@ -29,6 +29,7 @@ struct RenderFlags {
   bool inject_nonfinite = false;
   std::string light_sampling = "on";
   uint32_t samples_per_pass = 0;
+  std::string trace_fraction = "1";
   std::string reproject = "chain";
   float clip_gamma = 1.5f, clamp_k = 8.0f;
   // The engine's defaults, so the two cannot drift.
@@ -64,6 +65,9 @@ uint32_t parse_reproject(const std::string& flag, const std::string& value);
 // "off" -> kDenoiseOff, "svgf" -> kDenoiseSvgf.
 uint32_t parse_denoise(const std::string& flag, const std::string& value);
 const char* denoise_name(uint32_t denoise);
+// "1" -> kTraceAll, "0.5" -> kTraceHalf, "0.25" -> kTraceQuarter.
+uint32_t parse_trace_fraction(const std::string& flag, const std::string& value);
+const char* trace_fraction_name(uint32_t divisor);
 // "auto" -> 0, else a number in (0, 1].
 float parse_alpha(const std::string& flag, const std::string& value);
 
