@@ -32,6 +32,10 @@ afterglow_test(test_denoise)
 # buffers are read through their addresses, which the layer does not follow).
 gtest_discover_tests(test_denoise TEST_PREFIX "validation." DISCOVERY_TIMEOUT 60
   PROPERTIES TIMEOUT 300 ENVIRONMENT "AFTERGLOW_TEST_VALIDATION=1")
+afterglow_test(test_trace_fraction)
+# The untraced pixels' reads of their neighbours and the guide they write, under synchronization validation.
+gtest_discover_tests(test_trace_fraction TEST_PREFIX "validation." TEST_FILTER "TraceFraction.Every*:TraceFraction.Lost*:TraceFraction.Denoise*"
+  DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 ENVIRONMENT "AFTERGLOW_TEST_VALIDATION=1")
 afterglow_test(test_scene_loader)
 afterglow_test(test_cli)
 afterglow_test(test_failures)

@@ -308,6 +308,18 @@ TEST_F(Cli, BadDenoiseFlags) {
   expect_bad_input("render " + scene + " --camera-path " + cap + out, {"scene-cap.json", "settings.denoise"});
 }
 
+TEST_F(Cli, BadTraceFractions) {
+  std::string scene = write("scene.json", kScene);
+  const std::string out = " --out " + path("o.png");
+  for (const char* v : {"0.3", "0", "2", "half", "0.50"})
+    expect_bad_input("render " + scene + " --frames 2 --trace-fraction " + std::string(v) + out,
+                     {"--trace-fraction", v});
+  expect_bad_input("render " + scene + " --trace-fraction 0.25 --accumulate none" + out,
+                   {"--trace-fraction", "--accumulate"});
+  expect_bad_input("render " + scene + " --frames 2 --trace-fraction 0.5 --size 1x8" + out, {"--trace-fraction", "2x2"});
+  expect_bad_input("bench " + scene + " --accumulate reproject --trace-fraction 1,0.1", {"--trace-fraction", "0.1"});
+}
+
 TEST_F(Cli, BadCameraPathFiles) {
   std::string scene = write("scene.json", kScene);
   const char* pose = R"({"position": [0, 1, 4], "look_at": [0, 0.5, 0], "up": [0, 1, 0], "vfov": 40})";
