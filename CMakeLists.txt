@@ -113,6 +113,7 @@ add_executable(afterglow
   tools/cli/cmd_dump.cpp
   tools/cli/cmd_bench.cpp
   tools/cli/frame_dump.cpp
+  tools/cli/frame_writer.cpp
   tools/cli/render_flags.cpp
   tools/cli/sequence.cpp
 )

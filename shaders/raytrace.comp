@@ -120,6 +120,13 @@ void main() {
     }
   }
   vec3 colour = sum / float(kSpp);
+  if ((u.trace_pattern & kTraceDebugHang) != 0u) {
+    // Debug: about 4e9 dependent steps a pixel (minutes), the result kept so
+    // that the compiler cannot drop the loop.
+    uint x = pixel_index;
+    for (uint i = 0u; i < 0xffffffffu; ++i) x = x * 1664525u + 1013904223u;
+    colour.r += float(x == 0x9e3779b9u);
+  }
   // Passes of equal size: the running mean of the passes' means. The first
   // pass's distance stays.
   if (pass.pass > 0u) {

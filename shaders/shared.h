@@ -147,6 +147,9 @@ AG_CONST kSpecAccumColour = 4; // kReprojClip | kReprojClamp | kReprojNeighbourh
 AG_CONST kTraceAll = 1u;
 AG_CONST kTraceHalf = 2u;
 AG_CONST kTraceQuarter = 4u;
+// Debug (--debug-hang): FrameUniforms.trace_pattern's bit that makes this
+// frame's raytrace dispatch loop for a very long time, to test the watchdog.
+AG_CONST kTraceDebugHang = 1u << 16;
 
 AG_CONST kAccumNone = 0u;       // the stage is not recorded
 AG_CONST kAccumPlain = 1u;      // blend with the history at the same pixel
@@ -396,7 +399,8 @@ struct FrameUniforms {
   float alpha_floor;     // auto: the smallest weight while the camera moves
   float reject_threshold;// relative distance difference beyond which history is rejected
   // Which pixels the raytrace stage traces this frame (kTrace*, trace_pattern.glsl):
-  // bits 0-7 the divisor (1 every pixel, 2 half, 4 a quarter), bits 8-15 the frame's phase.
+  // bits 0-7 the divisor (1 every pixel, 2 half, 4 a quarter), bits 8-15 the frame's phase,
+  // bit 16 kTraceDebugHang.
   uint trace_pattern;
   // Sample 0 of every pixel sits at the same offset inside its pixel this
   // frame (a low-discrepancy sequence over frames): the distance image then

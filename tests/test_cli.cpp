@@ -308,6 +308,31 @@ TEST_F(Cli, BadDenoiseFlags) {
   expect_bad_input("render " + scene + " --camera-path " + cap + out, {"scene-cap.json", "settings.denoise"});
 }
 
+TEST_F(Cli, ExrCompressionsAreLosslessButDwaa) {
+  std::string scene = write("scene.json", kScene);
+  std::map<std::string, ag::io::ExrImage> got;
+  for (const char* c : {"zip", "zips", "piz", "none", "dwaa"}) {
+    const std::string out = path(std::string("c_") + c + ".exr");
+    Result r = run("render " + scene + " --spp 4 --exr-compression " + c + " --out " + out);
+    ASSERT_EQ(r.code, 0) << c << ": " << r.err;
+    got[c] = ag::io::read_exr(out);
+  }
+  for (const char* c : {"zips", "piz", "none"}) {
+    EXPECT_EQ(got[c].rgb, got["zip"].rgb) << c;
+    EXPECT_EQ(got[c].z, got["zip"].z) << c;
+  }
+  // DWAA is lossy (a preview's choice): the mean stays within 2 %.
+  double a = 0, b = 0;
+  for (size_t i = 0; i < got["zip"].rgb.size(); ++i) {
+    a += got["zip"].rgb[i];
+    b += got["dwaa"].rgb[i];
+  }
+  EXPECT_NEAR(b / a, 1.0, 0.02);
+  EXPECT_NE(got["dwaa"].rgb, got["zip"].rgb);
+  for (const char* c : {"zip", "zips", "piz", "none", "dwaa"}) fs::remove(path(std::string("c_") + c + ".exr"));
+  expect_bad_input("render " + scene + " --exr-compression lzma --out " + path("o.exr"), {"--exr-compression", "lzma"});
+}
+
 TEST_F(Cli, BadTraceFractions) {
   std::string scene = write("scene.json", kScene);
   const std::string out = " --out " + path("o.png");

@@ -6,11 +6,13 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <string>
 
 #include "cli_fixture.h"
 #include "io/image_io.h"
+#include "render/renderer.h"
 
 namespace fs = std::filesystem;
 
@@ -111,6 +113,40 @@ TEST_F(Cli, ALostDeviceKeepsTheFinishedFramesAndExits75) {
                      "--out " + path("c_%04d.exr"));
   EXPECT_EQ(retry.code, 0) << retry.err;
   EXPECT_TRUE(fs::exists(path(".c_%04d.exr.done-2-5.json"))) << "the retry finishes the chunk";
+}
+
+TEST_F(Cli, AHungDispatchEndsTheRunAtTheWatchdogAndKeepsTheFinishedFrames) {
+  const std::string scene = write("scene.json", kScene);
+  // Frame 3's raytrace dispatch loops for minutes; the watchdog ends the run
+  // after 1 s of waiting for it, naming it, with frames 0-2 on disk.
+  const auto t0 = std::chrono::steady_clock::now();
+  Result r = run("render " + scene + " --frames 6 --camera-path orbit:1 --debug-hang 3 --watchdog 1 --out " +
+                 path("h_%04d.exr"));
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(r.code, 75) << r.err;
+  EXPECT_TRUE(contains(r.err, "frame 3 did not finish within 1.0 s (the watchdog")) << r.err;
+  EXPECT_FALSE(contains(r.err, "validation")) << r.err;
+  EXPECT_LT(took, 60.0) << "the process left without waiting for the hung work";
+  for (const char* f : {"h_0000.exr", "h_0001.exr", "h_0002.exr"}) EXPECT_EQ(ag::io::read_exr(path(f)).width, 64u);
+  expect_no_outputs({"h_0000.exr", "h_0001.exr", "h_0002.exr"});
+  // The derived limit: generous before any frame finished, then 20 times the slowest, at least 10 s.
+  ag::RenderSettings s;
+  s.width = 1920;
+  s.height = 1080;
+  s.spp = 4096;
+  EXPECT_NEAR(ag::watchdog_limit_s(s, 0.0, false), 1e-6 * 1920 * 1080 * 4096, 1e-6);
+  s.spp = 1;
+  EXPECT_EQ(ag::watchdog_limit_s(s, 0.0, false), 300.0);
+  EXPECT_EQ(ag::watchdog_limit_s(s, 0.1, true), 10.0);
+  EXPECT_EQ(ag::watchdog_limit_s(s, 2.0, true), 40.0);
+  s.watchdog_s = 3.0;
+  EXPECT_EQ(ag::watchdog_limit_s(s, 2.0, true), 3.0);
+}
+
+TEST_F(Cli, BadWatchdogFlag) {
+  const std::string scene = write("scene.json", kScene);
+  for (const char* v : {"0", "-1", "never", "1e9", ""})
+    expect_bad_input("render " + scene + " --watchdog '" + v + "' --out " + path("o.exr"), {"--watchdog"});
 }
 
 TEST_F(Cli, BadDebugFailFlag) {

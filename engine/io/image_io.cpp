@@ -1,6 +1,7 @@
 #include "io/image_io.h"
 
 #include <ImfChannelList.h>
+#include <ImfCompression.h>
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
 #include <ImfInputFile.h>
@@ -29,13 +30,39 @@ int exr_threads() {
   return n;
 }
 
+Imf::Compression to_imf(ExrCompression c) {
+  switch (c) {
+    case ExrCompression::kZips: return Imf::ZIPS_COMPRESSION;
+    case ExrCompression::kPiz: return Imf::PIZ_COMPRESSION;
+    case ExrCompression::kDwaa: return Imf::DWAA_COMPRESSION;
+    case ExrCompression::kNone: return Imf::NO_COMPRESSION;
+    case ExrCompression::kZip: break;
+  }
+  return Imf::ZIP_COMPRESSION;
+}
+
 }  // namespace
 
+bool parse_exr_compression(const std::string& name, ExrCompression& out) {
+  static const std::pair<const char*, ExrCompression> names[] = {{"zip", ExrCompression::kZip},
+                                                                  {"zips", ExrCompression::kZips},
+                                                                  {"piz", ExrCompression::kPiz},
+                                                                  {"dwaa", ExrCompression::kDwaa},
+                                                                  {"none", ExrCompression::kNone}};
+  for (const auto& [n, c] : names)
+    if (name == n) {
+      out = c;
+      return true;
+    }
+  return false;
+}
+
 void write_exr(const std::string& path, uint32_t width, uint32_t height, const std::vector<float>& rgba,
-               const std::vector<float>& z) {
+               const std::vector<float>& z, ExrCompression compression) {
   write_atomically(path, [&](const std::string& temp) {
     try {
       Imf::Header header(static_cast<int>(width), static_cast<int>(height));
+      header.compression() = to_imf(compression);
       const char* names[] = {"R", "G", "B"};
       for (const char* n : names) header.channels().insert(n, Imf::Channel(Imf::FLOAT));
       if (!z.empty()) header.channels().insert("Z", Imf::Channel(Imf::FLOAT));
@@ -55,10 +82,12 @@ void write_exr(const std::string& path, uint32_t width, uint32_t height, const s
   });
 }
 
-void write_exr_layers(const std::string& path, uint32_t width, uint32_t height, const std::vector<ExrLayer>& layers) {
+void write_exr_layers(const std::string& path, uint32_t width, uint32_t height, const std::vector<ExrLayer>& layers,
+                      ExrCompression compression) {
   write_atomically(path, [&](const std::string& temp) {
     try {
       Imf::Header header(static_cast<int>(width), static_cast<int>(height));
+      header.compression() = to_imf(compression);
       Imf::FrameBuffer fb;
       for (const auto& layer : layers)
         for (size_t c = 0; c < layer.channels.size(); ++c) {

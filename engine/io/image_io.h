@@ -8,9 +8,16 @@
 
 namespace ag::io {
 
+// OpenEXR's compressions offered: ZIP (16 lines a block, lossless, the
+// default), ZIPS (one line a block), PIZ (wavelet, lossless), DWAA (lossy, for
+// previews), none.
+enum class ExrCompression { kZip, kZips, kPiz, kDwaa, kNone };
+// "zip" -> kZip, ...; nullopt-like false for an unknown name.
+bool parse_exr_compression(const std::string& name, ExrCompression& out);
+
 // rgba: 4 floats per pixel (alpha is ignored); z: one float per pixel, or empty.
 void write_exr(const std::string& path, uint32_t width, uint32_t height, const std::vector<float>& rgba,
-               const std::vector<float>& z);
+               const std::vector<float>& z, ExrCompression compression = ExrCompression::kZip);
 // A multi-layer EXR (one part, channels named LAYER.C), the frame dump's format.
 struct ExrLayer {
   std::string name;                 // e.g. "raw"; channels become raw.R, raw.G, ... ("" : R, G, ...)
@@ -18,7 +25,8 @@ struct ExrLayer {
   const float* data;                // interleaved, stride floats per pixel
   uint32_t stride;                  // floats per pixel in data
 };
-void write_exr_layers(const std::string& path, uint32_t width, uint32_t height, const std::vector<ExrLayer>& layers);
+void write_exr_layers(const std::string& path, uint32_t width, uint32_t height, const std::vector<ExrLayer>& layers,
+                      ExrCompression compression = ExrCompression::kZip);
 // Reads one channel by its full name ("mask.Y"); throws if absent.
 std::vector<float> read_exr_channel(const std::string& path, const std::string& channel, uint32_t& width,
                                     uint32_t& height);

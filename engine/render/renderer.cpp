@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <new>
 #include <string>
@@ -47,6 +48,12 @@ vk::ImageBarrier before_read(const vk::Image& img) {
 }
 
 }  // namespace
+
+double watchdog_limit_s(const RenderSettings& s, double longest_frame_s, bool any_finished) {
+  if (s.watchdog_s > 0) return s.watchdog_s;
+  if (!any_finished) return std::max(300.0, 1e-6 * double(s.width) * s.height * s.spp);
+  return std::max(10.0, 20.0 * longest_frame_s);
+}
 
 glm::vec2 frame_jitter(uint32_t seed, uint32_t frame) {
   // Halton (2, 3), rotated per seed (Cranley-Patterson) so seeds differ.
@@ -178,6 +185,9 @@ void Renderer::create_size_dependent() {
   VK_CHECK(vkWaitForFences(ctx_.device, 1, &slots_[0].fence, VK_TRUE, UINT64_MAX));
   VK_CHECK(vkResetFences(ctx_.device, 1, &slots_[0].fence));
   history_valid_ = false;
+  // Frame times of the old size say nothing of the new one.
+  longest_frame_s_ = 0.0;
+  any_finished_ = false;
 }
 
 void Renderer::destroy_size_dependent() {
@@ -193,6 +203,9 @@ void Renderer::destroy_size_dependent() {
 Renderer::~Renderer() { release(); }
 
 void Renderer::release() {
+  // A hung frame's work may still run: waiting would hang as well, and
+  // destroying what it uses is undefined. The process exits without either.
+  if (hung_) return;
   // Nothing is destroyed while a submitted frame may still use it (after a
   // lost device the wait fails at once; what remains is destroyed all the same).
   vkDeviceWaitIdle(ctx_.device);
@@ -395,8 +408,23 @@ void Renderer::record_readback(VkCommandBuffer cmd, const FrameRecipe& recipe) {
 
 FrameStats Renderer::wait(Slot& slot) {
   if (!slot.pending) return last_stats_;
-  const VkResult r = vkWaitForFences(ctx_.device, 1, &slot.fence, VK_TRUE, UINT64_MAX);
+  // The watchdog: a dispatch that never ends (a shader's endless loop, a
+  // driver fault) ends the run, naming the frame, instead of hanging it.
+  const double limit_s = watchdog_limit_s(settings_, longest_frame_s_, any_finished_);
+  const uint64_t timeout_ns = settings_.watchdog_s < 0 ? UINT64_MAX : uint64_t(limit_s * 1e9);
+  const VkResult r = vkWaitForFences(ctx_.device, 1, &slot.fence, VK_TRUE, timeout_ns);
+  if (r == VK_TIMEOUT) {
+    hung_ = true;
+    ctx_.abandoned = true;
+    char what[160];
+    std::snprintf(what, sizeof(what), "frame %u did not finish within %.1f s (the watchdog, --watchdog): a hung dispatch",
+                  slot.frame, limit_s);
+    throw HungError(what);
+  }
   if (r != VK_SUCCESS) vk::fail_while(r, "waiting for frame " + std::to_string(slot.frame));
+  const double took_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - slot.submitted).count();
+  longest_frame_s_ = std::max(longest_frame_s_, took_s);
+  any_finished_ = true;
   VK_CHECK(vkResetFences(ctx_.device, 1, &slot.fence));
   slot.pending = false;
   FrameStats stats;
@@ -450,7 +478,8 @@ void Renderer::submit_frame(const CameraPose& pose, uint32_t frame_index, bool r
   u.prev_cam_vertical = glm::vec4(prev_basis.vertical, 0.0f);
   u.colour_test = glm::vec4(settings_.clip_gamma, settings_.clamp_k, settings_.fast_alpha, settings_.fast_trusted);
   // With a trace fraction below 1, the frame's own samples are the traced pixels'.
-  u.trace_pattern = trace_divisor() | (trace_phase(trace_divisor(), settings_.seed, frame_index) << 8);
+  u.trace_pattern = trace_divisor() | (trace_phase(trace_divisor(), settings_.seed, frame_index) << 8) |
+                    (frame_index == settings_.debug_hang_frame ? gpu::kTraceDebugHang : 0u);
   const double frame_samples = double(settings_.width) * settings_.height * settings_.spp / trace_divisor();
   u.extra = glm::uvec4(settings_.extra_spp, uint32_t(std::min(4e9, settings_.extra_budget * frame_samples)),
                        settings_.spp, glm::floatBitsToUint(settings_.extra_agree));
@@ -495,6 +524,7 @@ void Renderer::submit_frame(const CameraPose& pose, uint32_t frame_index, bool r
                                                      : ctx_.queue_submit2(ctx_.queue, 1, &submit, slot.fence);
   if (r != VK_SUCCESS) vk::fail_while(r, "submitting frame " + std::to_string(frame_index));
   slot.pending = true;
+  slot.submitted = std::chrono::steady_clock::now();
 
   previous_pose_ = pose;
   previous_frame_ = frame_index;

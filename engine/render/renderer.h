@@ -9,6 +9,7 @@
 #include <vulkan/vulkan.h>
 
 #include <array>
+#include <chrono>
 #include <functional>
 #include <cstdint>
 #include <optional>
@@ -62,6 +63,12 @@ struct FrameRecipe {
   bool denoise = false;   // the denoise stage
   const PresentHook* present = nullptr;
 };
+
+// The fence wait's limit for the next frame, seconds (RenderSettings::watchdog_s 0):
+// 20 times the longest frame this renderer finished since it was made or
+// resized, at least 10 s; before any, 300 s or 1 us a sample, whichever is
+// longer (a first frame of many samples may take that long on a CPU).
+double watchdog_limit_s(const RenderSettings& s, double longest_frame_s, bool any_finished);
 
 // Frame f's offset of sample 0 inside every pixel (FrameUniforms.jitter).
 glm::vec2 frame_jitter(uint32_t seed, uint32_t frame);
@@ -130,6 +137,7 @@ class Renderer {
     bool pending = false;  // submitted and not yet waited for
     std::array<bool, kStageCount> recorded{};
     uint32_t frame = 0;
+    std::chrono::steady_clock::time_point submitted;
   };
 
   void create();  // the constructor's work: the pools, the frame slots, then create_size_dependent
@@ -154,6 +162,10 @@ class Renderer {
   FrameStats last_stats_;
   std::vector<FrameStats> finished_;
 
+  // The watchdog (watchdog_limit_s): the longest frame so far, submit to fence.
+  double longest_frame_s_ = 0.0;
+  bool any_finished_ = false;
+  bool hung_ = false;  // a frame outlived the watchdog: nothing is waited for or destroyed
   bool readback_dump_ = false;  // the last read-back frame also copied the debug images
   bool readback_denoised_ = false;  // and the denoised colour
   uint32_t mode_ = 0;  // this frame's accumulation (<= settings_.accumulate)

@@ -28,6 +28,9 @@ struct RenderSettings {
   float cut_threshold = 0.5f;    // a move of more than this times the focus distance resets history
   bool debug_outputs = false;    // keep the reprojected history for the frame dump
   bool inject_nonfinite = false; // debug: raytrace writes NaN / Inf at a pattern of pixels
+  // The fence wait's limit, seconds: 0 derives it (watchdog_limit_s), < 0 waits for ever.
+  double watchdog_s = 0.0;
+  uint32_t debug_hang_frame = UINT32_MAX;  // debug: this frame's raytrace dispatch loops for a very long time
   bool count_rays = false;       // measurement: raytrace counts the rays it casts (Renderer::ray_counts)
   bool light_sampling = true;    // next-event estimation with MIS; false: the paper's tracer
   uint32_t reproject_flags = 1;  // shared.h kReproj*: 0 the paper's method, kReprojChain through mirrors and glass

@@ -32,6 +32,14 @@ struct TransientError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// A frame did not finish within the watchdog's limit (a hung dispatch). Its
+// work may still be running on the device, so nothing that it uses can be
+// destroyed and the device cannot be waited for: the process reports it and
+// exits at once (run_guarded), the frames finished before it kept.
+struct HungError : TransientError {
+  using TransientError::TransientError;
+};
+
 // A Vulkan call failed (VK_CHECK), or another internal failure.
 struct VulkanError : std::runtime_error {
   using std::runtime_error::runtime_error;

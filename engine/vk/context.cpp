@@ -295,6 +295,7 @@ Context::Context(const ContextOptions& options) {
 }
 
 Context::~Context() {
+  if (abandoned) return;
   if (device) {
     vkDeviceWaitIdle(device);
     close_pipeline_cache(*this, pipeline_cache);

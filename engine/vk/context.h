@@ -71,6 +71,9 @@ class Context {
   std::string driver_info;
   VkDriverId driver_id = VkDriverId(0);
   float timestamp_period_ns = 1.0f;  // 0 when the queue has no timestamps
+  // Set when a frame outlived the watchdog (HungError): its work may still be
+  // running, so the destructor leaves the device as it is (the process exits).
+  bool abandoned = false;
   bool validation = false;
 
   // Validation messages seen so far (warnings and errors); the CLI fails on any.

@@ -1,6 +1,7 @@
 #include "cli_common.h"
 
 #include <cstdio>
+#include <cstdlib>
 #include <new>
 #include <regex>
 
@@ -59,6 +60,13 @@ int run_guarded(const std::function<int()>& body) {
   } catch (const DeviceError& e) {
     std::fprintf(stderr, "afterglow: %s\n", e.what());
     return kExitNoDevice;
+  } catch (const HungError& e) {
+    // The hung work may still run on the driver's threads, which a normal
+    // exit would wait for: the frames before it are on disk, so leave now.
+    std::fprintf(stderr, "afterglow: %s (transient: worth a retry)\n", e.what());
+    std::fflush(stdout);
+    std::fflush(stderr);
+    std::_Exit(kExitTransient);
   } catch (const TransientError& e) {
     std::fprintf(stderr, "afterglow: %s (transient: worth a retry)\n", e.what());
     return kExitTransient;

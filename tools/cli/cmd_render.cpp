@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "frame_writer.h"
 #include "io/atomic_file.h"
 #include "render/renderer.h"
 #include "render_flags.h"
@@ -26,6 +27,7 @@ struct RenderCommand {
   std::string frame_range;  // "A:B", inclusive absolute frames (empty: the whole sequence)
   int preroll = -1;         // frames rendered unwritten before A; -1: from the blend (default_preroll)
   bool layers = false;
+  std::string exr_compression = "zip";
   std::string frame_log;
 };
 
@@ -168,8 +170,15 @@ int run_render(RenderCommand& c) {
     }
   }
 
+  WriteOptions write_options;
+  write_options.layers = c.layers;
+  if (!io::parse_exr_compression(c.exr_compression, write_options.compression))
+    throw InputError("--exr-compression: expected zip, zips, piz, dwaa or none, got \"" + c.exr_compression + "\"");
+
   vk::Context ctx(c.flags.device.options());
   Renderer renderer(ctx, job.scene, job.settings);
+  // Frame N is written on the writer's thread while frame N+1 renders.
+  FrameWriter writer(c.outputs, write_options);
   Progress progress(last - begin + 1);
   std::vector<FrameStats> all;  // every frame's stats, only where they are reported: a long sequence keeps none
   const bool keep = c.stats || !c.frame_log.empty();
@@ -184,7 +193,7 @@ int run_render(RenderCommand& c) {
     if (write) {
       // The read-back buffers are single: wait for this frame before the next.
       renderer.finish();
-      write_outputs(c.outputs, f, renderer.read_back(), c.layers);
+      writer.push(f, renderer.read_back());
     }
     for (const auto& st : renderer.take_finished())
       if (keep) all.push_back(st);
@@ -193,6 +202,7 @@ int run_render(RenderCommand& c) {
     if (final) break;
   }
   renderer.finish();
+  writer.finish();  // every frame on disk before the summary, the log and the done-marker
   for (const auto& st : renderer.take_finished())
     if (keep) all.push_back(st);
   progress.finish(done);
@@ -229,6 +239,8 @@ void add_render_command(CLI::App& app, std::function<int()>& action) {
   cmd->add_flag("--stats", c->stats, "print each stage's GPU time and the raytrace stage's Msamples/s");
   cmd->add_flag("--layers", c->layers,
                 "EXR outputs also carry mask (1 where history was accepted) and count (frames accumulated)");
+  cmd->add_option("--exr-compression", c->exr_compression,
+                  "zip (default, lossless), zips, piz (lossless), dwaa (lossy, for previews) or none");
   cmd->add_option("--frame-log", c->frame_log, "write every frame's GPU ms per stage as JSON");
   cmd->add_option("--frame-range", c->frame_range,
                   "A:B: write only frames A..B (inclusive, absolute numbers, B clamped to the sequence), after "

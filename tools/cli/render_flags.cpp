@@ -62,6 +62,11 @@ void add_render_flags(CLI::App* cmd, RenderFlags& f) {
                   "(default 2; 0: no clamp)");
   cmd->add_option("--denoise-feedback", f.denoise_feedback,
                   "svgf: on: the first a-trous pass's output replaces the colour history, as SVGF does; off (default)");
+  cmd->add_option("--watchdog", f.watchdog,
+                  "seconds a frame may take before the run ends with exit 75 naming it (a hung dispatch); auto "
+                  "(default): 20 times the longest frame so far, at least 10 s, and for the first frame 300 s or 1 us a "
+                  "sample; off: wait for ever");
+  cmd->add_option("--debug-hang", f.debug_hang, "debug: frame N's raytrace dispatch loops for a very long time (minutes)");
   cmd->add_flag("--debug-inject-nonfinite", f.inject_nonfinite,
                 "debug: the raytrace stage writes NaN and Inf samples at a fixed pattern of pixels");
   add_device_flags(cmd, f.device);
@@ -235,6 +240,16 @@ Job make_job(const RenderFlags& f) {
   if (f.tile_order != "spread" && f.tile_order != "linear")
     throw InputError("--tile-order: expected spread or linear, got \"" + f.tile_order + "\"");
   s.spread_rows = f.tile_order == "spread";
+  if (f.watchdog == "off") {
+    s.watchdog_s = -1.0;
+  } else if (f.watchdog != "auto") {
+    char* end = nullptr;
+    const double v = std::strtod(f.watchdog.c_str(), &end);
+    if (f.watchdog.empty() || *end || !(v > 0.0) || !std::isfinite(v) || v > 1e6)
+      throw InputError("--watchdog: expected auto, off or a number of seconds in (0, 1e6], got \"" + f.watchdog + "\"");
+    s.watchdog_s = v;
+  }
+  if (f.debug_hang) s.debug_hang_frame = *f.debug_hang;
   s.trace_divisor = parse_trace_fraction("--trace-fraction", f.trace_fraction);
   if (s.trace_divisor != gpu::kTraceAll) {
     // The pixels not traced come from the history, and from traced neighbours.

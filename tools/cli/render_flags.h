@@ -27,6 +27,8 @@ struct RenderFlags {
   bool generic = false;
   std::string scene_layout = "auto";
   bool inject_nonfinite = false;
+  std::string watchdog = "auto";
+  std::optional<uint32_t> debug_hang;
   std::string light_sampling = "on";
   uint32_t samples_per_pass = 0;
   std::string trace_fraction = "1";

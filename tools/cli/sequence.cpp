@@ -51,7 +51,9 @@ bool check_outputs(const std::vector<std::string>& outputs) {
   return png;
 }
 
-void write_outputs(const std::vector<std::string>& outputs, uint32_t frame, const FrameImages& img, bool layers) {
+void write_outputs(const std::vector<std::string>& outputs, uint32_t frame, const FrameImages& img,
+                   const WriteOptions& options) {
+  const bool layers = options.layers;
   std::vector<float> accepted, extra;
   if (layers && !img.mask.empty()) {
     accepted.resize(img.mask.size());
@@ -80,9 +82,9 @@ void write_outputs(const std::vector<std::string>& outputs, uint32_t frame, cons
           l.push_back({"normal", {"X", "Y", "Z"}, img.normal.data(), 3});
           l.push_back({"", {"variance"}, img.variance.data(), 1});
         }
-        io::write_exr_layers(name, img.width, img.height, l);
+        io::write_exr_layers(name, img.width, img.height, l, options.compression);
       } else if (io::extension(name) == ".exr") {
-        io::write_exr(name, img.width, img.height, img.colour, img.distance);
+        io::write_exr(name, img.width, img.height, img.colour, img.distance, options.compression);
       } else {
         io::write_png(name, img.width, img.height, img.ldr);
       }

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "io/image_io.h"
 #include "render/renderer.h"
 
 namespace ag::cli {
@@ -19,10 +20,14 @@ std::string frame_name(const std::string& pattern, uint32_t frame);
 
 // Checks names and folders before rendering; returns whether a PNG is wanted.
 bool check_outputs(const std::vector<std::string>& outputs);
-// layers: EXR files also carry "mask" (1 where history was accepted) and
-// "count" (frames accumulated), when accumulating.
+struct WriteOptions {
+  // EXR files also carry "mask" (1 where history was accepted) and "count"
+  // (frames accumulated), when accumulating.
+  bool layers = false;
+  io::ExrCompression compression = io::ExrCompression::kZip;
+};
 void write_outputs(const std::vector<std::string>& outputs, uint32_t frame, const FrameImages& images,
-                   bool layers = false);
+                   const WriteOptions& options = {});
 
 class Progress {
  public:
