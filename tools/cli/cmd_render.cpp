@@ -206,6 +206,10 @@ int run_render(RenderCommand& c) {
   for (const auto& st : renderer.take_finished())
     if (keep) all.push_back(st);
   progress.finish(done);
+  if (writer.frames_written() > 1)
+    std::fprintf(stderr, "wrote %u frames: %.3f s a frame on the writer's thread, %.3f s a frame waited for it\n",
+                 writer.frames_written(), writer.write_seconds() / writer.frames_written(),
+                 writer.wait_seconds() / writer.frames_written());
   if (c.stats) print_stats(ctx, job, renderer.scene_buffers(), all);
   if (!c.frame_log.empty()) write_frame_log(c.frame_log, ctx, job, all);
   int status = validation_status(ctx);

@@ -1,5 +1,7 @@
 #include "frame_writer.h"
 
+#include <chrono>
+
 namespace ag::cli {
 
 FrameWriter::FrameWriter(std::vector<std::string> outputs, WriteOptions options)
@@ -16,7 +18,9 @@ FrameWriter::~FrameWriter() {
 }
 
 void FrameWriter::wait_idle(std::unique_lock<std::mutex>& lock) {
+  const auto t0 = std::chrono::steady_clock::now();
   changed_.wait(lock, [&] { return !job_ && !busy_; });
+  wait_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 void FrameWriter::rethrow(std::unique_lock<std::mutex>& lock) {
@@ -52,13 +56,17 @@ void FrameWriter::run() {
     busy_ = true;
     lock.unlock();
     std::exception_ptr error;
+    const auto t0 = std::chrono::steady_clock::now();
     try {
       // After an error the frames after it are not written: the run ends at the next push.
       write_outputs(outputs_, job.frame, job.images, options_);
     } catch (...) {
       error = std::current_exception();
     }
+    const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     lock.lock();
+    write_s_ += took;
+    written_ += error ? 0 : 1;
     if (error && !error_) error_ = error;
     busy_ = false;
     changed_.notify_all();

@@ -32,6 +32,13 @@ class FrameWriter {
   // Waits until every pushed frame is on disk; throws the first write's error.
   void finish();
 
+  // Frames written, the seconds their writes took on the writer's thread, and
+  // the seconds push() and finish() waited for it (what writing added to the
+  // sequence's wall time, beyond sharing the CPU).
+  uint32_t frames_written() const { return written_; }
+  double write_seconds() const { return write_s_; }
+  double wait_seconds() const { return wait_s_; }
+
  private:
   struct Job {
     uint32_t frame;
@@ -49,6 +56,8 @@ class FrameWriter {
   bool busy_ = false;        // the thread holds job_
   bool stop_ = false;
   std::exception_ptr error_;
+  uint32_t written_ = 0;
+  double write_s_ = 0.0, wait_s_ = 0.0;
   std::thread thread_;       // last: starts once the rest is made
 };
 
