@@ -53,6 +53,24 @@ TEST_F(View, CaptureReplayedHeadlessGivesTheScreenshotsBytes) {
   EXPECT_EQ(slurp(path("replay.png")), slurp(path("shots/view-0040.png")));
 }
 
+// render --realtime is the window with its defaults (denoise on, a quarter of
+// the pixels traced a frame): the same path gives the screenshot's bytes.
+TEST_F(View, RealtimeRenderGivesTheWindowsBytes) {
+  std::string script = write("script.txt", "23 key F12\n24 quit\n");
+  Result r = view(kScene + " --size 160x90 --camera-path orbit:1 --script " + script + " --out " + path("shots"));
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  ASSERT_TRUE(fs::exists(path("shots/view-0023.png"))) << r.out;
+  Result rt = run("render " + kScene + " --realtime --size 160x90 --camera-path orbit:1 --frames 24 --stats --out " +
+                  path("rt.png"));
+  ASSERT_EQ(rt.code, 0) << rt.err;
+  EXPECT_NE(rt.out.find("trace fraction 0.25, denoise svgf"), std::string::npos) << rt.out;
+  EXPECT_TRUE(slurp(path("rt.png")) == slurp(path("shots/view-0023.png"))) << "render --realtime differs from the window";
+  // Without --realtime the render traces every pixel and does not denoise: other bytes.
+  Result full = run("render " + kScene + " --size 160x90 --camera-path orbit:1 --frames 24 --out " + path("full.png"));
+  ASSERT_EQ(full.code, 0) << full.err;
+  EXPECT_FALSE(slurp(path("full.png")) == slurp(path("rt.png")));
+}
+
 TEST_F(View, ResizeResetsHistoryAndKeepsRunning) {
   std::string script = write("script.txt", "10 resize 200 120\n30 key F9\n40 quit\n");
   Result r = view(kScene + " --size 160x90 --validation --script " + script + " --out " + path("shots"));

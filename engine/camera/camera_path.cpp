@@ -65,6 +65,11 @@ CameraPath::Recorded read_settings(const json& j, const std::string& path) {
     if (!j["denoise"].is_string()) throw InputError(path + ": settings.denoise: must be a string");
     r.denoise = j["denoise"].get<std::string>();
   }
+  if (j.contains("trace_fraction")) {
+    if (!j["trace_fraction"].is_string())
+      throw InputError(path + ": settings.trace_fraction: must be a string (\"1\", \"0.5\" or \"0.25\")");
+    r.trace_fraction = j["trace_fraction"].get<std::string>();
+  }
   if (j.contains("exposure")) {
     if (!j["exposure"].is_number() || !(std::fabs(j["exposure"].get<double>()) <= 64.0))
       throw InputError(path + ": settings.exposure: must be a number of stops in [-64, 64]");
@@ -224,6 +229,7 @@ void write_camera_path(const std::string& path, const std::vector<CameraPose>& p
                         {"alpha", settings->alpha},
                         {"exposure", settings->exposure}};
     if (!settings->denoise.empty()) root["settings"]["denoise"] = settings->denoise;
+    if (!settings->trace_fraction.empty()) root["settings"]["trace_fraction"] = settings->trace_fraction;
   }
   io::write_atomically(path, [&](const std::string& temp) {
     std::ofstream out(temp);

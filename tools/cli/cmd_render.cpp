@@ -27,6 +27,7 @@ struct RenderCommand {
   std::string frame_range;  // "A:B", inclusive absolute frames (empty: the whole sequence)
   int preroll = -1;         // frames rendered unwritten before A; -1: from the blend (default_preroll)
   bool layers = false;
+  bool realtime = false;
   std::string exr_compression = "zip";
   std::string frame_log;
 };
@@ -35,8 +36,9 @@ void print_stats(const vk::Context& ctx, const Job& job, const SceneBuffers& sce
                  const std::vector<FrameStats>& all) {
   const RenderSettings& s = job.settings;
   std::printf("device: %s (%s)\n", ctx.properties.deviceName, ctx.driver_info.c_str());
-  std::printf("size: %ux%u, spp %u, max depth %u, accumulate %s, frames %u\n", s.width, s.height, s.spp,
-              s.max_depth, accumulate_name(s.accumulate), job.frames);
+  std::printf("size: %ux%u, spp %u, max depth %u, accumulate %s, trace fraction %s, denoise %s, frames %u\n",
+              s.width, s.height, s.spp, s.max_depth, accumulate_name(s.accumulate), trace_fraction_name(s.trace_divisor),
+              denoise_name(s.denoise), job.frames);
   if (scene.large)
     std::printf("scene: %zu spheres in a BVH of %u nodes, depth %u, built in %.1f ms; %.1f MiB of scene buffers\n",
                 job.scene.spheres.size(), scene.bvh_nodes, scene.bvh_depth, scene.bvh_build_ms,
@@ -129,12 +131,14 @@ int run_render(RenderCommand& c) {
   // First: a signal while the device and the pipelines are made (seconds on
   // lavapipe) still ends the run after one whole frame, not half-way.
   install_interrupt_handler();
+  if (c.realtime) window_defaults(c.flags);
   Job job = make_job(c.flags);
   std::string stem = std::filesystem::path(c.flags.scene).stem().string();
   if (c.outputs.empty()) c.outputs = {"out/" + stem + ".exr", "out/" + stem + ".png"};
   bool every_frame = false;
   for (const auto& out : c.outputs) every_frame |= has_frame_pattern(out);
-  job.settings.tonemap = check_outputs(c.outputs);  // the tonemap stage runs only for PNG
+  // The tonemap stage runs only for PNG, or as in the window.
+  job.settings.tonemap = check_outputs(c.outputs) || c.realtime;
 
   // The frames this run writes, [first, last], and the pre-roll before them.
   uint32_t first = 0, last = job.frames - 1, preroll = 0;
@@ -240,6 +244,9 @@ void add_render_command(CLI::App& app, std::function<int()>& action) {
                   "output file, .exr (linear RGB + Z distance) or .png (tonemapped sRGB); repeatable; a frame "
                   "number such as frame_%04d.png writes every frame, else only the last "
                   "(default: out/SCENE.exr and out/SCENE.png)");
+  cmd->add_flag("--realtime", c->realtime,
+                "render what the window shows with its defaults: the denoise stage (svgf) and a quarter of the pixels "
+                "traced a frame (--trace-fraction 0.25), every stage the window records; flags given override them");
   cmd->add_flag("--stats", c->stats, "print each stage's GPU time and the raytrace stage's Msamples/s");
   cmd->add_flag("--layers", c->layers,
                 "EXR outputs also carry mask (1 where history was accepted) and count (frames accumulated)");

@@ -117,6 +117,7 @@ std::string fmt_alpha(float a) {
 }
 
 int run_view(ViewCommand& c) {
+  window_defaults(c.flags);
   Job job = make_job(c.flags);
   RenderSettings s = job.settings;
   const uint32_t start_mode = c.flags.accumulate.empty() ? gpu::kAccumReproject : s.accumulate;
@@ -307,11 +308,15 @@ int run_view(ViewCommand& c) {
       const RenderSettings& cur = renderer.settings();
       capture_settings = {cur.width, cur.height, cur.spp, cur.max_depth, cur.seed, true,
                           accumulate_name(renderer.accumulate()), fmt_alpha(cur.alpha), cur.exposure, true,
-                          renderer.denoise() ? "svgf" : "off"};
+                          renderer.denoise() ? "svgf" : "off",
+                          trace_fraction_name(renderer.accumulate() ? cur.trace_divisor : gpu::kTraceAll)};
       std::printf("capturing to %s\n", c.capture_file.c_str());
     }
 
-    CameraPose pose = fly.pose();
+    // A moving camera path drives the camera (a fly-through to measure, or to
+    // compare with render --realtime along the same path); a still one only
+    // gives the starting pose, and the keys and mouse fly from there.
+    CameraPose pose = job.path.is_static() ? fly.pose() : job.pose(rendered);
     const bool steady = rendered >= kStartupFrames;
     if (rendered == kStartupFrames) t_steady = Clock::now();
     double other_ms = ms_since(t_phase);
@@ -428,7 +433,6 @@ void add_view_command(CLI::App& app, std::function<int()>& action) {
   auto c = std::make_shared<ViewCommand>();
   CLI::App* cmd = app.add_subcommand("view", "render a scene in a window, interactively (H for the controls)");
   add_render_flags(cmd, c->flags);
-  c->flags.denoise = "svgf";  // the window's default: a moving camera at 1 spp looks converged
   cmd->add_option("--present", c->present, "present mode: fifo (default), mailbox or immediate");
   cmd->add_option("--script", c->script, "timed input: lines of 'FRAME ACTION [ARGS]' (docs/viewer.md)");
   cmd->add_option("--out", c->out_dir, "folder for screenshots and frame dumps (default out)");

@@ -45,7 +45,8 @@ void add_render_flags(CLI::App* cmd, RenderFlags& f) {
                   "with extra samples: a history of which only part of the footprint matched is kept when its luma "
                   "and the fresh samples' agree within this factor (default 1.5)");
   cmd->add_option("--trace-fraction", f.trace_fraction,
-                  "1: trace every pixel every frame (default); 0.5 or 0.25: trace that fraction, every pixel of a 2x2 "
+                  "1: trace every pixel every frame (default; the window's: 0.25); 0.5 or 0.25: trace that fraction, "
+                  "every pixel of a 2x2 "
                   "block within 4 frames, the rest reprojected from the history (needs accumulation; docs/reprojection.md)");
   cmd->add_option("--samples-per-pass", f.samples_per_pass,
                   "raytrace samples per dispatch (default 0: automatic, at most 32768 loop iterations per pixel)");
@@ -113,6 +114,14 @@ uint32_t parse_denoise(const std::string& flag, const std::string& v) {
 }
 
 const char* denoise_name(uint32_t denoise) { return denoise == gpu::kDenoiseSvgf ? "svgf" : "off"; }
+
+void window_defaults(RenderFlags& f) {
+  if (f.accumulate.empty()) f.accumulate = "reproject";
+  // Without accumulation (asked for) there is no history to filter or to fill untraced pixels from.
+  const bool none = f.accumulate == "none";
+  if (f.denoise.empty()) f.denoise = none ? "off" : kWindowDenoise;
+  if (f.trace_fraction.empty()) f.trace_fraction = none ? "1" : kWindowTraceFraction;
+}
 
 uint32_t parse_trace_fraction(const std::string& flag, const std::string& v) {
   if (v == "1") return gpu::kTraceAll;
@@ -250,7 +259,10 @@ Job make_job(const RenderFlags& f) {
     s.watchdog_s = v;
   }
   if (f.debug_hang) s.debug_hang_frame = *f.debug_hang;
-  s.trace_divisor = parse_trace_fraction("--trace-fraction", f.trace_fraction);
+  if (!f.trace_fraction.empty())
+    s.trace_divisor = parse_trace_fraction("--trace-fraction", f.trace_fraction);
+  else if (!rec.trace_fraction.empty())
+    s.trace_divisor = parse_trace_fraction(f.camera_path + ": settings.trace_fraction", rec.trace_fraction);
   if (s.trace_divisor != gpu::kTraceAll) {
     // The pixels not traced come from the history, and from traced neighbours.
     if (s.accumulate == gpu::kAccumNone)

@@ -31,7 +31,7 @@ struct RenderFlags {
   std::optional<uint32_t> debug_hang;
   std::string light_sampling = "on";
   uint32_t samples_per_pass = 0;
-  std::string trace_fraction = "1";
+  std::string trace_fraction;  // "" = default: a capture's recorded value, else 1 (the window's default: 0.25)
   std::string reproject = "chain";
   float clip_gamma = 1.5f, clamp_k = 8.0f;
   // The engine's defaults, so the two cannot drift.
@@ -48,6 +48,15 @@ struct RenderFlags {
 };
 
 void add_render_flags(CLI::App* cmd, RenderFlags& flags);
+
+// What the window runs with unless told otherwise, and `render --realtime`
+// too: the denoise stage on and a quarter of the pixels traced a frame, with
+// reprojection through chains and extra samples as every sequence has.
+inline constexpr const char* kWindowDenoise = "svgf";
+inline constexpr const char* kWindowTraceFraction = "0.25";
+// Fills the flags the user left at their defaults with the window's
+// (accumulate reproject; with --accumulate none, no denoise and every pixel).
+void window_defaults(RenderFlags& flags);
 
 struct Job {
   Scene scene;
