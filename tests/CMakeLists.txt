@@ -62,6 +62,10 @@ add_test(NAME report.committed
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/check_report.py check ${CMAKE_SOURCE_DIR}/docs/results
           ${CMAKE_SOURCE_DIR}/docs/results.md)
 
+# The GPU bundle from an empty folder, with the bundle's libraries alone, on this machine's driver.
+add_test(NAME gpu.bundle COMMAND ${CMAKE_SOURCE_DIR}/tests/check_bundle.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(gpu.bundle PROPERTIES TIMEOUT 300)
+
 # The peer renderer (Mitsuba 3) converges to our images; skipped without Mitsuba.
 add_test(NAME peer.mitsuba
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/check_peer.py $<TARGET_FILE:afterglow>)
