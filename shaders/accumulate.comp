@@ -50,8 +50,7 @@ layout(std430, binding = kAcBindingExtraList) buffer ExtraBlock {
   uvec4 extra_entries[];  // shared.h kExtraPartial
 };
 
-// With kDenoise; written only at pixels not traced this frame (trace fraction below 1).
-layout(std430, binding = kAcBindingGuide) buffer GuideBlock { uvec4 guide[]; };
+layout(std430, binding = kAcBindingGuide) readonly buffer GuideBlock { uvec4 guide[]; };  // with kDenoise
 layout(binding = kAcBindingFeaturesIn, rgba32f) uniform readonly image2D features_in;     // with kDenoise
 layout(binding = kAcBindingFeaturesOut, rgba32f) uniform writeonly image2D features_out;  // with kDenoise
 
@@ -178,9 +177,7 @@ bool solve_chain(inout vec2 x, uint chain, vec3 c_old, vec3 q, bool q_sky, out f
 // Camera-relative throughout for the first hit: q is the hit point relative to
 // the previous camera, so positions far from the origin keep their precision.
 // t is the first-hit distance, target and chain this frame's (shared.h kChain*).
-// shift: added to the old image position found (an untraced pixel reprojected
-// by a neighbour's chain, see accumulate_untraced); 0 otherwise.
-History reproject(ivec2 pix, float t, vec4 target, uint chain, inout uint mask, vec2 shift) {
+History reproject(ivec2 pix, float t, vec4 target, uint chain, inout uint mask) {
   History h = History(vec3(0.0), 0.0, 0.0, false, vec4(-1.0), vec4(0.0), 0.0, vec4(0.0));
   vec2 size = vec2(u.width, u.height);
   // The exact ray sample 0 traced, so P is the point whose distance we have.
@@ -216,7 +213,6 @@ History reproject(ivec2 pix, float t, vec4 target, uint chain, inout uint mask, 
     behind = false;
     expected = sky ? 0.0 : len;
   }
-  p_img += shift;
   h.where.xy = p_img;
   vec2 p = p_img - u.jitter.zw;
   if (behind || any(lessThan(p_img, vec2(0.0))) || any(greaterThan(p_img, size))) {
@@ -377,7 +373,7 @@ void accumulate_pixel(ivec2 pix, bool primary) {
   if (u.history_valid == 0u) {
     mask |= kMaskReset;
   } else {
-    h = kMode == kAccumPlain ? same_pixel(pix) : reproject(pix, t, target, chain, mask, vec2(0.0));
+    h = kMode == kAccumPlain ? same_pixel(pix) : reproject(pix, t, target, chain, mask);
   }
   // A history of no frames (a pixel whose only sample was not finite) is none.
   h.valid = h.valid && h.count > 0.0;
@@ -475,67 +471,39 @@ void accumulate_pixel(ivec2 pix, bool primary) {
   }
 }
 
-// With a trace fraction below 1 (trace_pattern.glsl) a pixel that was not
-// traced this frame has no sample and no distance of its own. Its traced
-// neighbours stand in: 2 or 4 of them (the pattern puts traced pixels beside,
-// above and below, or diagonal to it). The nearest of them (the foreground at
-// a silhouette) and those at about its distance give the distance, by the
-// mean of 1/distance (exact across a plane for depth, very nearly so for
-// distance), with which the pixel is reprojected like a traced one; failing
-// that, the farthest neighbour's is tried (the background). A neighbour with a
-// specular chain lends its chain, and the pixel takes the old image position
-// that neighbour's solve found, shifted by their offset. A pixel whose history
-// holds keeps it as it is (no sample to blend); one that lost it takes the
-// mean colour of those neighbours, a spatial estimate that counts for
+// With a trace fraction below 1 (trace_pattern.glsl) a pixel not traced this
+// frame has no sample of its own, but the geometry pass gave it sample 0's
+// first hit, chain and guide, so it is reprojected like a traced pixel. Where
+// its history holds it keeps it as it is (there is no sample to blend); where
+// it lost it, it takes the mean colour of its traced neighbours (2 or 4: the
+// pattern puts them beside, above and below, or diagonal to it) that show the
+// same surface (spatial_estimate), a spatial estimate that counts for
 // kSpatialCount frames, and asks for extra samples.
 const float kSpatialCount = 0.25;
 
-struct Stand_in {
-  float t;       // the distance (the first hit's, or with a chain the path's length to Q)
-  vec4 target;   // with a chain: the neighbour's target and chain
-  uint chain;
-  ivec2 from;    // the neighbour reprojected (a chain), or the pixel itself
-  uint nearest;  // the neighbour whose guide the pixel takes
-  vec3 colour;   // the mean colour of the neighbours that agree
-  bool coloured; // some of them had a finite colour
-};
-
-Stand_in stand_in(ivec2 pix, ivec2 nb[4], vec4 raws[4], uint count, uint ref) {
-  Stand_in s;
-  float t_ref = raws[ref].a;
-  bool ref_chain = t_ref < 0.0, ref_sky = is_sky(t_ref);
-  t_ref = abs(t_ref);
-  float inv_sum = 0.0, agreeing = 0.0, coloured = 0.0;
-  s.colour = vec3(0.0);
-  for (uint k = 0u; k < count; ++k) {
-    float t_k = raws[k].a;
-    bool same = ref_sky ? is_sky(t_k)
-                        : (t_k < 0.0) == ref_chain && abs(abs(t_k) - t_ref) <= u.reject_threshold * t_ref;
-    if (!same) continue;
-    inv_sum += 1.0 / abs(t_k);
-    agreeing += 1.0;
-    if (is_finite3(raws[k].rgb)) {
-      s.colour += raws[k].rgb;
-      coloured += 1.0;
-    }
+// The traced neighbours' colours, weighted by how well each one's surface
+// matches the pixel's: x, the difference of their distances (and, through a
+// chain, of the path lengths to what they show) in units of the rejection
+// threshold, gives the weight exp(-(x^2 - x_min^2)), relative to the best
+// match so that it never underflows. Another surface (x in the hundreds)
+// weighs nothing beside the pixel's own; a plane seen at a grazing angle,
+// where even neighbours on it differ by more than the threshold, keeps both
+// sides about equal. A neighbour of another chain, or the sky beside a surface,
+// does not match at all (x infinite), unless none does.
+float surface_mismatch(ivec2 q, vec4 r, float t, vec4 target, uint chain) {
+  if ((r.a < 0.0) != (chain != 0u)) return kInfinity;
+  if (is_sky(t) || is_sky(r.a)) return is_sky(t) && is_sky(r.a) ? 0.0 : kInfinity;
+  float x = abs(abs(r.a) - t) / (u.reject_threshold * t);
+  if (kChain != 0u && chain != 0u) {
+    if (imageLoad(in_chain, q).r != chain) return kInfinity;
+    float len = imageLoad(in_target, q).w;
+    if (is_sky(len) || is_sky(target.w)) return is_sky(len) && is_sky(target.w) ? x : kInfinity;
+    x = max(x, abs(len - target.w) / (u.reject_threshold * target.w));
   }
-  s.coloured = coloured > 0.0;
-  s.colour /= max(coloured, 1.0);
-  s.nearest = ref;
-  s.chain = 0u;
-  s.from = pix;
-  s.t = ref_sky ? kInfinity : agreeing / inv_sum;
-  s.target = vec4(0.0, 0.0, 0.0, s.t);
-  if (kChain != 0u && ref_chain) {
-    s.from = nb[ref];
-    s.t = t_ref;
-    s.target = imageLoad(in_target, nb[ref]);
-    s.chain = imageLoad(in_chain, nb[ref]).r;
-  }
-  return s;
+  return x;
 }
 
-void accumulate_untraced(ivec2 pix, bool primary) {
+vec3 spatial_estimate(ivec2 pix, float t, vec4 target, uint chain) {
   ivec2 size = ivec2(u.width, u.height);
   ivec2 offs[4] = ivec2[4](ivec2(-1, 0), ivec2(1, 0), ivec2(0, -1), ivec2(0, 1));
   if (trace_divisor() == kTraceQuarter) {
@@ -545,50 +513,56 @@ void accumulate_untraced(ivec2 pix, bool primary) {
     else if (dy) offs = ivec2[4](ivec2(0, -1), ivec2(0, 1), ivec2(0, -1), ivec2(0, 1));
     else offs = ivec2[4](ivec2(-1, 0), ivec2(1, 0), ivec2(-1, 0), ivec2(1, 0));
   }
-  // (An image one pixel high or wide may leave a pixel no traced neighbour:
-  // it then stands in for the sky.)
-  ivec2 nb[4];
-  vec4 raws[4];
-  nb[0] = pix;
-  raws[0] = vec4(0.0, 0.0, 0.0, kInfinity);
-  uint count = 0u, nearest = 0u, farthest = 0u;
+  vec3 colour[4];
+  float x[4];
+  float x_min = kInfinity;
+  vec3 all = vec3(0.0);
+  float n_all = 0.0;
   for (uint k = 0u; k < 4u; ++k) {
     ivec2 q = pix + offs[k];
+    x[k] = kInfinity;
+    colour[k] = vec3(0.0);
     if (any(lessThan(q, ivec2(0))) || any(greaterThanEqual(q, size))) continue;
-    nb[count] = q;
-    raws[count] = raw_colour[q.y * u.width + q.x];
-    if (abs(raws[count].a) < abs(raws[nearest].a)) nearest = count;
-    if (abs(raws[count].a) > abs(raws[farthest].a)) farthest = count;
-    ++count;
+    vec4 r = raw_colour[q.y * u.width + q.x];
+    if (!is_finite3(r.rgb)) continue;
+    colour[k] = r.rgb;
+    all += r.rgb;
+    n_all += 1.0;
+    x[k] = surface_mismatch(q, r, t, target, chain);
+    x_min = min(x_min, x[k]);
+  }
+  if (x_min == kInfinity) return all / max(n_all, 1.0);  // no neighbour on a surface like the pixel's
+  vec3 sum = vec3(0.0);
+  float weights = 0.0;
+  for (uint k = 0u; k < 4u; ++k) {
+    float w = x[k] == kInfinity ? 0.0 : exp(-(x[k] * x[k] - x_min * x_min));
+    sum += w * colour[k];
+    weights += w;
+  }
+  return sum / weights;
+}
+
+void accumulate_untraced(ivec2 pix, bool primary) {
+  float t = raw_colour[pix.y * u.width + pix.x].a;
+  vec4 target = vec4(0.0, 0.0, 0.0, t);
+  uint chain = 0u;
+  if (kChain != 0u && t < 0.0) {
+    t = -t;
+    target = imageLoad(in_target, pix);
+    chain = imageLoad(in_chain, pix).r;
   }
   uint mask = kMaskUntraced;
-  Stand_in s = stand_in(pix, nb, raws, count, nearest);
   History h = History(vec3(0.0), 0.0, 0.0, false, vec4(-1.0), vec4(0.0), 0.0, vec4(0.0));
   if (u.history_valid == 0u) {
     mask |= kMaskReset;
-  } else if (kMode == kAccumPlain) {
-    h = same_pixel(pix);
   } else {
-    h = reproject(s.from, s.t, s.target, s.chain, mask, vec2(pix - s.from));
-    // The farthest neighbour, where the nearest's surface is not this pixel's.
-    bool other = abs(abs(raws[farthest].a) - abs(raws[nearest].a)) > u.reject_threshold * abs(raws[nearest].a);
-    if (!(h.valid && h.count > 0.0) && other) {
-      uint retry = 0u;
-      Stand_in f = stand_in(pix, nb, raws, count, farthest);
-      History hf = reproject(f.from, f.t, f.target, f.chain, retry, vec2(pix - f.from));
-      if (hf.valid && hf.count > 0.0) {
-        s = f;
-        h = hf;
-        mask = (mask & ~(kMaskOffscreen | kMaskDistance | kMaskChainMismatch | kMaskSolveFailed)) | retry;
-      }
-    }
+    h = kMode == kAccumPlain ? same_pixel(pix) : reproject(pix, t, target, chain, mask);
   }
   h.valid = h.valid && h.count > 0.0;
 
   vec3 result;
   float frames;
   vec4 fast, features = vec4(0.0);
-  uvec4 g = kDenoise != 0u ? guide[nb[s.nearest].y * u.width + nb[s.nearest].x] : uvec4(0u);
   if (h.valid) {
     result = h.colour;
     frames = h.count;
@@ -596,29 +570,25 @@ void accumulate_untraced(ivec2 pix, bool primary) {
     features = h.features;
   } else {
     mask |= kMaskSpatial;
-    result = s.colour;
-    frames = s.coloured ? kSpatialCount : 0.0;
+    result = spatial_estimate(pix, t, target, chain);
+    frames = kSpatialCount;
     float y = to_ycocg(result).x;
     fast = vec4(result, y * y);
     if (kDenoise != 0u) {
       float y_lum = dot(result, vec3(0.2126, 0.7152, 0.0722));
-      features = vec4(guide_albedo(g), y_lum * y_lum);
+      features = vec4(guide_albedo(guide[pix.y * u.width + pix.x]), y_lum * y_lum);
     }
   }
-  if (kExtra != 0u && kMode == kAccumReproject && u.extra.x > 0u && primary)
-    request_extra(pix, h.valid ? frames : kSpatialCount, vec3(0.0), 0.0);
+  // Extra samples only where the history was lost: one that holds gets the
+  // pixel's own sample within the pattern's cycle (asking here too, for every
+  // short history, took the extra stage from 2 to 5 ms a 640x360 frame).
+  if (kExtra != 0u && kMode == kAccumReproject && u.extra.x > 0u && primary && !h.valid)
+    request_extra(pix, frames, vec3(0.0), 0.0);
 
-  // The distance (and chain) of what the pixel shows now, for the next frame's
-  // test: a still camera's history keeps its own.
-  bool keep = kMode == kAccumPlain && h.valid;
-  float t_store = keep ? h.distance : kChain != 0u ? tagged(s.target.w, s.chain) : s.target.w;
-  uint chain_store = s.chain;
-  if (keep && kChain != 0u && tag_of(h.distance) != 0u) chain_store = imageLoad(hist_chain_in, pix).r;
-  if (kDenoise != 0u) guide[pix.y * u.width + pix.x] = g;
   if (fast_history()) imageStore(fast_out, pix, fast);
   if (kDenoise != 0u) imageStore(features_out, pix, features);
-  imageStore(hist_out, pix, vec4(result, t_store));
-  if (kChain != 0u && chain_store != 0u) imageStore(hist_chain_out, pix, uvec4(chain_store));
+  imageStore(hist_out, pix, vec4(result, kChain != 0u ? tagged(target.w, chain) : target.w));
+  if (kChain != 0u && chain != 0u) imageStore(hist_chain_out, pix, uvec4(chain));
   imageStore(count_out, pix, vec4(frames));
   if (kWriteMask != 0u) imageStore(mask_out, pix, uvec4(mask | (h.valid ? kMaskAccepted : 0u)));
   if (kDebug != 0u) {

@@ -11,6 +11,7 @@
 #include "scatter.glsl"
 
 layout(local_size_x = kTileX, local_size_y = kTileY) in;
+layout(constant_id = kSpecGeometryOnly) const uint kGeometryOnly = 0;
 
 layout(std430, binding = kRtBindingColour) buffer RawBlock { vec4 raw[]; };  // read from the second pass on
 layout(push_constant) uniform PassBlock { RaytracePass pass; };
@@ -82,14 +83,48 @@ void trace_chain(vec3 d, Hit h, bool hit, out vec4 target, out uint chain, inout
   target = vec4(d, kInfinity);  // not reached
 }
 
+// The geometry pass (kGeometryOnly): sample 0's camera ray, its first hit,
+// chain and guide, as a traced pixel has them, and no colour (the raw colour
+// is 0: accumulate knows from the trace pattern which pixels have one).
+void geometry_only(uvec2 pix, uint pixel_index) {
+  vec2 uv = (vec2(pix) + u.jitter.xy) / vec2(u.width, u.height);
+  vec3 dir = normalize(u.cam_top_left.xyz + uv.x * u.cam_horizontal.xyz + uv.y * u.cam_vertical.xyz);
+  Hit first;
+  count_ray(kRayCountPath);
+  bool valid = closest_hit(u.cam_origin.xyz, dir, first);
+  float distance = valid ? first.t : kInfinity;
+  Guide g = Guide(vec3(1.0), vec3(0.0, 0.0, 1.0), kInfinity);
+  if (has(kFeatureGuide)) g = guide_of(first, valid, dir, vec3(1.0), distance);
+  if (has(kFeatureChain)) {
+    vec4 target;
+    uint chain;
+    trace_chain(dir, first, valid, target, chain, g);
+    if (chain != 0u) {
+      imageStore(out_target, ivec2(pix), target);
+      imageStore(out_chain, ivec2(pix), uvec4(chain));
+      distance = -distance;
+    }
+  }
+  raw[pixel_index] = vec4(0.0, 0.0, 0.0, distance);
+  if (has(kFeatureGuide)) guide[pixel_index] = pack_guide(g);
+  if (has(kFeatureCountRays))
+    for (uint k = 0u; k < kRayCounts; ++k) atomicAdd(ray_count[k], rays[k]);
+}
+
 void main() {
   // The workgroup's tile row, in the order of RaytracePass.row_stride (a permutation of the rows).
   uint tile_row = (gl_WorkGroupID.y * pass.row_stride) % gl_NumWorkGroups.y;
-  // With a trace fraction below 1 the grid covers the frame's traced pixels only.
-  uvec2 pix = traced_pixel(uvec2(gl_GlobalInvocationID.x, tile_row * kTileY + gl_LocalInvocationID.y));
+  // With a trace fraction below 1 the grid covers the frame's traced pixels
+  // only, and the geometry pass's grid (one layer a pixel of the pattern) the others.
+  uvec2 cell = uvec2(gl_GlobalInvocationID.x, tile_row * kTileY + gl_LocalInvocationID.y);
+  uvec2 pix = kGeometryOnly != 0u ? untraced_pixel(cell, gl_GlobalInvocationID.z) : traced_pixel(cell);
   if (pix.x >= u.width || pix.y >= u.height) return;
   vec2 size = vec2(u.width, u.height);
   uint pixel_index = pix.y * u.width + pix.x;
+  if (kGeometryOnly != 0u) {
+    geometry_only(pix, pixel_index);
+    return;
+  }
   // Compensated (Kahan) summation: a plain float sum of thousands of samples
   // drifts (32768 samples of a constant 0.1 came out 3 % low).
   vec3 sum = vec3(0.0), carry = vec3(0.0);

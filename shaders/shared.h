@@ -272,6 +272,10 @@ AG_CONST kSpecMaxDepth = 2;
 AG_CONST kSpecSpp = 3;
 AG_CONST kSpecFeatures = 4;  // a mask of kFeature* bits
 AG_CONST kSpecLightCount = 5;
+// 1: the raytrace pipeline's geometry pass (trace fraction below 1): the
+// pixels not traced this frame get sample 0's first hit, chain and guide (no
+// colour), so that the accumulate stage reprojects them like traced ones.
+AG_CONST kSpecGeometryOnly = 6;
 
 // Features a scene may use. llvmpipe runs both sides of every branch some lane
 // takes for all its SIMD lanes (Mesa 22.3: of every branch), so the code of an

@@ -33,8 +33,9 @@ afterglow_test(test_denoise)
 gtest_discover_tests(test_denoise TEST_PREFIX "validation." DISCOVERY_TIMEOUT 60
   PROPERTIES TIMEOUT 300 ENVIRONMENT "AFTERGLOW_TEST_VALIDATION=1")
 afterglow_test(test_trace_fraction)
-# The untraced pixels' reads of their neighbours and the guide they write, under synchronization validation.
-gtest_discover_tests(test_trace_fraction TEST_PREFIX "validation." TEST_FILTER "TraceFraction.Every*:TraceFraction.Lost*:TraceFraction.Denoise*"
+# The geometry pass, the untraced pixels' reads of their neighbours and the denoise stage after them, under
+# synchronization validation.
+gtest_discover_tests(test_trace_fraction TEST_PREFIX "validation." TEST_FILTER "TraceFraction.Every*:TraceFraction.Lost*:TraceFraction.Untraced*"
   DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 ENVIRONMENT "AFTERGLOW_TEST_VALIDATION=1")
 afterglow_test(test_scene_loader)
 afterglow_test(test_cli)

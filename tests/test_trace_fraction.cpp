@@ -70,7 +70,8 @@ TEST(TraceFraction, EveryPixelIsTracedOnceInEachCycle) {
 }
 
 // On the first frame (no history) an untraced pixel is the mean of its traced
-// neighbours at about the nearest one's distance: a CPU twin of the rule.
+// neighbours at its own distance (the geometry pass's first hit), or of all of
+// them where none is: a CPU twin of the rule.
 TEST(TraceFraction, LostHistoryTakesTheNeighboursMean) {
   Scene scene = parse_scene(kScene, "scene.json");
   const uint32_t w = 48, h = 27;
@@ -78,77 +79,73 @@ TEST(TraceFraction, LostHistoryTakesTheNeighboursMean) {
     RenderSettings s = fraction_settings(w, h, divisor);
     s.extra_spp = 0;  // the neighbours' mean as it is
     render_sequence(scene, s, parse_camera_path("static"), 1, {0}, [&](uint32_t, const FrameImages& img) {
-      size_t checked = 0;
+      size_t checked = 0, alone = 0;
       for (int y = 0; y < int(h); ++y)
         for (int x = 0; x < int(w); ++x) {
           const size_t i = size_t(y) * w + x;
           if (traced(img, i)) continue;
           ASSERT_TRUE(img.mask[i] & gpu::kMaskSpatial) << x << "," << y;
           ASSERT_EQ(img.count[i], 0.25f);
-          // The traced neighbours: those of the 8 around it the mask says were traced.
-          std::vector<size_t> nb;
+          // The traced neighbours: those of the 8 around it the mask says were traced,
+          // weighted by exp(-(x^2 - x_min^2)), x their distance's difference in thresholds.
+          const float t0 = img.distance[i];
+          std::vector<std::pair<double, size_t>> nb;  // (x, pixel)
           for (int dy = -1; dy <= 1; ++dy)
             for (int dx = -1; dx <= 1; ++dx) {
               int qx = x + dx, qy = y + dy;
-              if ((dx || dy) && qx >= 0 && qy >= 0 && qx < int(w) && qy < int(h) && traced(img, size_t(qy) * w + qx))
-                nb.push_back(size_t(qy) * w + qx);
+              if (!(dx || dy) || qx < 0 || qy < 0 || qx >= int(w) || qy >= int(h)) continue;
+              const size_t q = size_t(qy) * w + qx;
+              if (!traced(img, q)) continue;
+              const float t = img.distance[q];
+              double mismatch = (std::isinf(t0) || std::isinf(t))
+                                    ? (std::isinf(t0) && std::isinf(t) ? 0.0 : INFINITY)
+                                    : std::fabs(double(t) - t0) / (double(s.reject_threshold) * t0);
+              nb.push_back({mismatch, q});
             }
           ASSERT_FALSE(nb.empty());
-          size_t nearest = nb[0];
-          for (size_t q : nb)
-            if (img.distance[q] < img.distance[nearest]) nearest = q;
-          const float t0 = img.distance[nearest];
-          double sum[3] = {0, 0, 0};
-          int n = 0;
-          for (size_t q : nb) {
-            const float t = img.distance[q];
-            bool same = std::isinf(t0) ? std::isinf(t) : std::fabs(t - t0) <= s.reject_threshold * t0;
-            if (!same) continue;
-            for (int c = 0; c < 3; ++c) sum[c] += img.raw[4 * q + c];
-            ++n;
+          double x_min = INFINITY;
+          for (const auto& [m, q] : nb) x_min = std::min(x_min, m);
+          alone += std::isinf(x_min);
+          double sum[3] = {0, 0, 0}, weights = 0;
+          for (const auto& [m, q] : nb) {
+            double wgt = std::isinf(x_min) ? 1.0 : std::isinf(m) ? 0.0 : std::exp(-(m * m - x_min * x_min));
+            for (int c = 0; c < 3; ++c) sum[c] += wgt * img.raw[4 * q + c];
+            weights += wgt;
           }
-          for (int c = 0; c < 3; ++c)
-            ASSERT_NEAR(img.colour[4 * i + c], sum[c] / n, 1e-5 * (1.0 + sum[c] / n)) << x << "," << y << " c" << c;
+          for (int c = 0; c < 3; ++c) {
+            const double want = sum[c] / weights;
+            ASSERT_NEAR(img.colour[4 * i + c], want, 1e-4 * (1.0 + want)) << x << "," << y << " c" << c;
+          }
           ++checked;
         }
       EXPECT_GT(checked, (w * h) / 3);
+      EXPECT_LT(alone, checked / 20) << "most untraced pixels have a neighbour on a surface like theirs";
     });
   }
 }
 
-// With the denoise stage, an untraced pixel's guide (what the filter's edge
-// tests read) is the traced neighbour's it stood in with, written this frame:
-// almost always the nearest.
-TEST(TraceFraction, DenoiseGuideOfUntracedPixelsIsTheirStandIns) {
+// The geometry pass gives an untraced pixel sample 0's first hit and, with
+// the denoise stage, its guide (what the filter's edge tests read): exactly
+// those of tracing every pixel.
+TEST(TraceFraction, UntracedPixelsHaveTheirOwnDistanceAndGuide) {
   Scene scene = parse_scene(kScene, "scene.json");
   const uint32_t w = 48, h = 27;
-  RenderSettings s = fraction_settings(w, h, gpu::kTraceQuarter);
-  s.denoise = gpu::kDenoiseSvgf;
-  render_sequence(scene, s, parse_camera_path("orbit:1"), 3, {2}, [&](uint32_t, const FrameImages& img) {
-    ASSERT_EQ(img.guide_depth.size(), size_t(w) * h);
-    size_t checked = 0;
-    for (int y = 1; y + 1 < int(h); ++y)
-      for (int x = 1; x + 1 < int(w); ++x) {
-        const size_t i = size_t(y) * w + x;
-        if (traced(img, i)) continue;
-        // The nearest, or at a silhouette whose nearest side did not reproject, the farthest.
-        size_t nearest = SIZE_MAX, farthest = SIZE_MAX;
-        for (int dy = -1; dy <= 1; ++dy)
-          for (int dx = -1; dx <= 1; ++dx) {
-            size_t q = size_t(y + dy) * w + x + dx;
-            if (!(dx || dy) || !traced(img, q)) continue;
-            if (nearest == SIZE_MAX || img.distance[q] < img.distance[nearest]) nearest = q;
-            if (farthest == SIZE_MAX || img.distance[q] > img.distance[farthest]) farthest = q;
-          }
-        ASSERT_NE(nearest, SIZE_MAX);
-        const size_t from = img.guide_depth[i] == img.guide_depth[nearest] ? nearest : farthest;
-        ASSERT_EQ(img.guide_depth[i], img.guide_depth[from]) << x << "," << y;
-        for (int c = 0; c < 3; ++c) ASSERT_EQ(img.albedo[3 * i + c], img.albedo[3 * from + c]) << x << "," << y;
-        for (int c = 0; c < 3; ++c) ASSERT_EQ(img.normal[3 * i + c], img.normal[3 * from + c]) << x << "," << y;
-        checked += from == nearest;
-      }
-    EXPECT_GT(checked, (w * h) / 2);
-  });
+  std::map<uint32_t, FrameImages> got;
+  for (uint32_t divisor : {gpu::kTraceAll, gpu::kTraceQuarter}) {
+    RenderSettings s = fraction_settings(w, h, divisor);
+    s.denoise = gpu::kDenoiseSvgf;
+    render_sequence(scene, s, parse_camera_path("orbit:1"), 3, {2},
+                    [&](uint32_t, const FrameImages& img) { got[divisor] = img; });
+  }
+  const FrameImages &all = got[gpu::kTraceAll], &quarter = got[gpu::kTraceQuarter];
+  ASSERT_EQ(quarter.guide_depth.size(), size_t(w) * h);
+  size_t untraced = 0;
+  for (size_t i = 0; i < size_t(w) * h; ++i) untraced += !traced(quarter, i);
+  EXPECT_NEAR(double(untraced), 0.75 * w * h, w);
+  EXPECT_EQ(quarter.distance, all.distance);
+  EXPECT_EQ(quarter.guide_depth, all.guide_depth);
+  EXPECT_EQ(quarter.albedo, all.albedo);
+  EXPECT_EQ(quarter.normal, all.normal);
 }
 
 // A still camera: an untraced pixel keeps its history exactly, and a traced
@@ -216,7 +213,8 @@ TEST(TraceFraction, OrbitErrorStaysNearFullTracing) {
   for (const auto& [name, e] : err) std::printf("%s relMSE %.4f\n", name.c_str(), e);
   EXPECT_LT(err["quarter"], 0.5 * err["none"]);
   EXPECT_LT(err["half"], 0.5 * err["none"]);
-  EXPECT_LT(err["quarter"], 3.0 * err["full"]);
+  EXPECT_LT(err["half"], 1.5 * err["full"]);
+  EXPECT_LT(err["quarter"], 2.0 * err["full"]);
 }
 
 }  // namespace

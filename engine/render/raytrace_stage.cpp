@@ -87,6 +87,12 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
   };
   st.pipeline = vk::create_compute_pipeline(ctx, "raytrace.comp.spv", bindings, spec, VK_NULL_HANDLE,
                                             sizeof(gpu::RaytracePass));
+  if (s.trace_divisor != gpu::kTraceAll && s.accumulate != gpu::kAccumNone) {
+    std::vector<vk::SpecConstant> geometry_spec = spec;
+    geometry_spec.push_back({gpu::kSpecGeometryOnly, 1u});
+    st.geometry = vk::create_compute_pipeline(ctx, "raytrace.comp.spv", bindings, geometry_spec, VK_NULL_HANDLE,
+                                              sizeof(gpu::RaytracePass));
+  }
 
   // Zeroed here, added to by every frame with kFeatureCountRays (host-visible: the host reads it).
   st.ray_count = vk::create_host_buffer(ctx, gpu::kRayCounts * sizeof(uint32_t), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
@@ -139,7 +145,21 @@ uint32_t trace_phase(uint32_t divisor, uint32_t seed, uint32_t frame) {
 }
 
 void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const RaytraceStage& st, uint32_t slot,
-                     glm::uvec2 grid) {
+                     glm::uvec2 grid, uint32_t divisor) {
+  if (divisor != gpu::kTraceAll && st.geometry.pipeline) {
+    // The pixels not traced: their first hit, chain and guide (cheap: one ray
+    // and the chain's, coherent), one grid layer for each of the pattern's
+    // other pixels. Then a barrier: both passes write the raw colour buffer
+    // and the chain's images, at other pixels.
+    gpu::RaytracePass pc{0, 0, 1, 0};
+    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, st.geometry.pipeline);
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, st.geometry.layout, 0, 1, &st.sets[slot], 0, nullptr);
+    vkCmdPushConstants(cmd, st.geometry.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(pc), &pc);
+    vkCmdDispatch(cmd, (grid.x + gpu::kTileX - 1) / gpu::kTileX, (grid.y + gpu::kTileY - 1) / gpu::kTileY, divisor - 1);
+    vk::memory_barrier(ctx, cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
+                       VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT,
+                       VK_ACCESS_2_SHADER_STORAGE_READ_BIT | VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT);
+  }
   const uint32_t row_stride = st.spread_rows ? tile_row_stride((grid.y + gpu::kTileY - 1) / gpu::kTileY) : 1;
   for (uint32_t p = 0; p < st.passes; ++p) {
     if (p > 0) {
@@ -158,6 +178,7 @@ void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const Raytrace
 
 void destroy(const vk::Context& ctx, RaytraceStage& st) {
   vk::destroy(ctx, st.pipeline);
+  vk::destroy(ctx, st.geometry);
   destroy(ctx, st.scene);
   vk::destroy(ctx, st.ray_count);
   st.sets.clear();  // freed with their pool

@@ -17,6 +17,10 @@ namespace ag {
 
 struct RaytraceStage {
   vk::ComputePipeline pipeline;
+  // With a trace fraction below 1 (and accumulation): the geometry pass for
+  // the pixels not traced (shared.h kSpecGeometryOnly); its set layout is
+  // defined like pipeline's, so it binds the same sets.
+  vk::ComputePipeline geometry;
   SceneBuffers scene;                     // written once
   vk::Buffer ray_count;                   // shared.h kRayCount*: rays cast since creation (with count_rays)
   // The frame's spp as passes of equal size (shared.h kLoopBudgetPerPass).
@@ -49,9 +53,10 @@ glm::uvec2 trace_grid(uint32_t divisor, uint32_t width, uint32_t height);
 // phase): over each cycle of `divisor` frames, every one.
 uint32_t trace_phase(uint32_t divisor, uint32_t seed, uint32_t frame);
 // Records every pass, with the barrier between passes (each blends into the
-// raw colour the previous one wrote), over the grid of the traced pixels.
+// raw colour the previous one wrote), over the grid of the traced pixels;
+// with divisor > 1 the geometry pass first, over the others.
 void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const RaytraceStage& st, uint32_t slot,
-                     glm::uvec2 grid);
+                     glm::uvec2 grid, uint32_t divisor);
 void destroy(const vk::Context& ctx, RaytraceStage& st);
 
 }  // namespace ag

@@ -266,7 +266,7 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, const FrameRecipe& 
   // accumulate, denoise, tonemap or copy): a memory barrier, as buffers carry no layout.
   vk::memory_barrier(ctx_, cmd, kCompute | kCopy, kRead | kWrite | kCopyRead, kCompute, kWrite);
   vk::begin_stage(ctx_, cmd, slot.timer, kStageRaytrace);
-  record_raytrace(ctx_, cmd, raytrace_, slot_index, trace_grid(trace_divisor(), w, h));
+  record_raytrace(ctx_, cmd, raytrace_, slot_index, trace_grid(trace_divisor(), w, h), trace_divisor());
   vk::end_stage(ctx_, cmd, slot.timer, kStageRaytrace);
   slot.recorded[kStageRaytrace] = true;
   // Counting rays: this frame's atomic adds are visible to the host after its
@@ -329,9 +329,6 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, const FrameRecipe& 
       // back. Its buffers were last read by the previous frame (ordered by the
       // barrier before raytrace), and the guide written by raytrace (the
       // barrier before accumulate).
-      // With a trace fraction below 1, accumulate also wrote the guide of the
-      // pixels it did not trace (from a traced neighbour), which denoise reads.
-      if (trace_divisor() != gpu::kTraceAll) vk::memory_barrier(ctx_, cmd, kCompute, kWrite, kCompute, kRead);
       vk::ImageBarrier before_denoise[] = {
           {hist_out.image, kCompute, kWrite, kCompute, kRead | kWrite, kGeneral, kGeneral},
           before_read(hist.count[1 - p]),
