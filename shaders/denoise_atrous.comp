@@ -21,9 +21,12 @@
 #include "shared.h"
 #include "guide.glsl"
 #include "denoise.glsl"
+#include "srgb.glsl"
 
 layout(constant_id = kSpecDnLast) const uint kLast = 0;
 layout(constant_id = kSpecDnFeedback) const uint kFeedback = 0;
+layout(constant_id = kSpecDnTonemap) const uint kTonemap = 0;
+layout(binding = kDnBindingLdr, rgba8) uniform writeonly image2D out_ldr;  // with kTonemap, in the last pass
 layout(binding = kDnBindingHistory, rgba32f) uniform image2D history;  // with kFeedback, in the first pass
 
 // The normal test, max(0, n_c . n)^128 (SVGF's exponent) as seven squarings:
@@ -106,6 +109,7 @@ void main() {
     vec3 albedo = vec3(unpackHalf2x16(aux.y), unpackHalf2x16(aux.z).x);
     if (kLast != 0u) {
       denoised_buffer().v[i].rgb = illum * albedo;
+      if (kTonemap != 0u) imageStore(out_ldr, p, display_colour(illum * albedo, u.exposure));
     } else {
       dst_buffer().v[i] = vec4(illum, var);
     }

@@ -253,8 +253,10 @@ AG_CONST kDnBindingHistory = 1;    // rgba32f, this frame's accumulated colour (
                                    // first a-trous pass with kSpecDnFeedback
 AG_CONST kDnBindingCount = 2;      // r32f, this frame's history length, read
 AG_CONST kDnBindingFeatures = 3;   // rgba32f, the history's albedo and luma moment (kAcBindingFeaturesOut), read
+AG_CONST kDnBindingLdr = 4;        // rgba8, the displayed image, written by the last a-trous pass with kSpecDnTonemap
 AG_CONST kSpecDnLast = 0;          // a-trous: 1 for the last pass (multiplies the albedo back, writes the output)
 AG_CONST kSpecDnFeedback = 1;      // a-trous: 1 where the first pass's output replaces the colour history
+AG_CONST kSpecDnTonemap = 2;       // a-trous, last pass: 1 to tonemap its output into kDnBindingLdr (no tonemap dispatch)
 
 // Descriptor set 0 of the tonemap stage.
 AG_CONST kTmBindingFrame = 0;     // uniform FrameUniforms

@@ -333,6 +333,28 @@ TEST_F(Cli, ExrCompressionsAreLosslessButDwaa) {
   expect_bad_input("render " + scene + " --exr-compression lzma --out " + path("o.exr"), {"--exr-compression", "lzma"});
 }
 
+// With the denoise stage the tonemap runs in its last pass: the same bytes as
+// the separate stage, and no tonemap dispatch recorded.
+TEST_F(Cli, FusedTonemapGivesTheSeparateStagesBytes) {
+  std::string scene = write("scene.json", kScene);
+  std::map<std::string, std::string> png;
+  std::map<std::string, nlohmann::json> log;
+  for (const char* fuse : {"on", "off"}) {
+    const std::string f(fuse);
+    Result r = run("render " + scene + " --frames 3 --camera-path orbit:1 --denoise svgf --validation --fuse-tonemap " +
+                   f + " --frame-log " + path("log-" + f + ".json") + " --out " + path("t-" + f + ".png"));
+    ASSERT_EQ(r.code, 0) << r.err;
+    png[f] = slurp(path("t-" + f + ".png"));
+    std::ifstream in(path("log-" + f + ".json"));
+    log[f] = nlohmann::json::parse(in);
+  }
+  EXPECT_TRUE(png["on"] == png["off"]) << "the fused tonemap changed the image";
+  for (const auto& fr : log["on"]["frames"]) EXPECT_LT(fr["tonemap_ms"].get<double>(), 0.0) << fr.dump();
+  for (const auto& fr : log["off"]["frames"]) EXPECT_GE(fr["tonemap_ms"].get<double>(), 0.0) << fr.dump();
+  for (const char* f : {"t-on.png", "t-off.png", "log-on.json", "log-off.json"}) fs::remove(path(f));
+  expect_bad_input("render " + scene + " --fuse-tonemap maybe --out " + path("o.png"), {"--fuse-tonemap", "maybe"});
+}
+
 TEST_F(Cli, BadTraceFractions) {
   std::string scene = write("scene.json", kScene);
   const std::string out = " --out " + path("o.png");

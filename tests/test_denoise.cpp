@@ -65,7 +65,7 @@ class Harness {
     dp.pPoolSizes = sizes;
     VK_CHECK(vkCreateDescriptorPool(ctx_.device, &dp, nullptr, &pool_));
     uniforms_ = vk::create_host_buffer(ctx_, sizeof(gpu::FrameUniforms), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT);
-    write_denoise_sets(ctx_, stage_, pool_, {uniforms_.buffer}, res_.history);
+    write_denoise_sets(ctx_, stage_, pool_, {uniforms_.buffer}, res_.history, res_.ldr);
     const VkDeviceSize n = VkDeviceSize(w) * h;
     staging_ = vk::create_host_buffer(ctx_, n * 17 * 4, VK_BUFFER_USAGE_TRANSFER_SRC_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT);
     VkCommandPoolCreateInfo pi{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
@@ -136,6 +136,10 @@ class Harness {
                                      VK_ACCESS_2_SHADER_STORAGE_READ_BIT | VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
                                      VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, VK_IMAGE_LAYOUT_GENERAL});
     }
+    // The rgba8 image the last pass may tonemap into (a 1x1 stand-in here): GENERAL, as the renderer keeps it.
+    vk::image_barrier(ctx_, cmd_, {res_.ldr.image, VK_PIPELINE_STAGE_2_NONE, VK_ACCESS_2_NONE, kCompute,
+                                   VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT, VK_IMAGE_LAYOUT_UNDEFINED,
+                                   VK_IMAGE_LAYOUT_GENERAL});
     VkBufferCopy g{36 * n, 0, 16 * n};
     vkCmdCopyBuffer(cmd_, staging_.buffer, res_.denoise.guide.buffer, 1, &g);
     vk::memory_barrier(ctx_, cmd_, kCopy, VK_ACCESS_2_TRANSFER_WRITE_BIT, kCompute,

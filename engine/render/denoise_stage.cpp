@@ -15,6 +15,7 @@ std::vector<VkDescriptorType> bindings() {
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kDnBindingHistory
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kDnBindingCount
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kDnBindingFeatures
+      VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kDnBindingLdr
   };
 }
 
@@ -24,6 +25,7 @@ DenoiseStage create_denoise_stage(const vk::Context& ctx, const RenderSettings& 
   DenoiseStage st;
   st.passes = s.denoise_passes;
   st.feedback = s.denoise_feedback;
+  st.tonemap = s.tonemap && s.fuse_tonemap;
   st.params = {s.denoise_sigma_luma, s.denoise_sigma_normal, s.denoise_sigma_depth, s.denoise_firefly_k};
   const uint32_t push = sizeof(gpu::DenoisePass);
   st.prepare = vk::create_compute_pipeline(ctx, "denoise_prepare.comp.spv", bindings(), {}, VK_NULL_HANDLE, push);
@@ -35,13 +37,16 @@ DenoiseStage create_denoise_stage(const vk::Context& ctx, const RenderSettings& 
     vk::ComputePipeline& p = st.atrous[last][fb];
     if (!p.pipeline)
       p = vk::create_compute_pipeline(ctx, "denoise_atrous.comp.spv", bindings(),
-                                      {{gpu::kSpecDnLast, last}, {gpu::kSpecDnFeedback, fb}}, VK_NULL_HANDLE, push);
+                                      {{gpu::kSpecDnLast, last},
+                                       {gpu::kSpecDnFeedback, fb},
+                                       {gpu::kSpecDnTonemap, last && st.tonemap ? 1u : 0u}},
+                                      VK_NULL_HANDLE, push);
   }
   return st;
 }
 
 void write_denoise_sets(const vk::Context& ctx, DenoiseStage& st, VkDescriptorPool pool,
-                        const std::vector<VkBuffer>& frame_uniforms, const HistoryImages& h) {
+                        const std::vector<VkBuffer>& frame_uniforms, const HistoryImages& h, const vk::Image& ldr) {
   const auto image = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
   const uint32_t slots = uint32_t(frame_uniforms.size());
   st.sets = vk::allocate_sets(ctx, pool, st.prepare.set_layout, 2 * slots);
@@ -53,6 +58,7 @@ void write_denoise_sets(const vk::Context& ctx, DenoiseStage& st, VkDescriptorPo
                                 {gpu::kDnBindingHistory, image, VK_NULL_HANDLE, h.colour[1 - parity].view},
                                 {gpu::kDnBindingCount, image, VK_NULL_HANDLE, h.count[1 - parity].view},
                                 {gpu::kDnBindingFeatures, image, VK_NULL_HANDLE, h.features[1 - parity].view},
+                                {gpu::kDnBindingLdr, image, VK_NULL_HANDLE, ldr.view},
                             });
 }
 

@@ -36,12 +36,15 @@ struct DenoiseStage {
   std::vector<VkDescriptorSet> sets;  // sets[slot * 2 + parity]: parity p filters history [1 - p]
   uint32_t passes = 0;
   bool feedback = false;
+  // The last pass also tonemaps into the rgba8 image (shared.h kSpecDnTonemap):
+  // a frame that denoises records no tonemap dispatch.
+  bool tonemap = false;
   glm::vec4 params{};  // shared.h DenoisePass::params
 };
 
 DenoiseStage create_denoise_stage(const vk::Context& ctx, const RenderSettings& s);
 void write_denoise_sets(const vk::Context& ctx, DenoiseStage& st, VkDescriptorPool pool,
-                        const std::vector<VkBuffer>& frame_uniforms, const HistoryImages& history);
+                        const std::vector<VkBuffer>& frame_uniforms, const HistoryImages& history, const vk::Image& ldr);
 // Records every pass, with the barrier after each; the last pass's output
 // (DenoiseBuffers::denoised) is made visible to the caller's next barrier.
 void record_denoise(const vk::Context& ctx, VkCommandBuffer cmd, const DenoiseStage& st, uint32_t slot,

@@ -80,7 +80,8 @@ void create_frame_resources(const vk::Context& ctx, FrameResources& r, uint32_t 
     images.push_back({&r.debug_distance, "the dump's history distance", dbg, kR32f});
     images.push_back({&r.debug_position, "the dump's history position", dbg, kRgba32f});
   }
-  if (plan.tonemap) images.push_back({&r.ldr, "the tonemapped image", true, VK_FORMAT_R8G8B8A8_UNORM});
+  // A stand-in without tonemap: the denoise stage's last pass binds it (its fused tonemap).
+  images.push_back({&r.ldr, "the tonemapped image", plan.tonemap, VK_FORMAT_R8G8B8A8_UNORM});
 
   const VkBufferUsageFlags dst = VK_BUFFER_USAGE_TRANSFER_DST_BIT, src = VK_BUFFER_USAGE_TRANSFER_SRC_BIT,
                            storage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,

@@ -94,7 +94,7 @@ void Renderer::create() {
 
   // Sized for every stage's sets in every slot and parity, with room: a slot
   // has 11 sets (raytrace 1, accumulate 2, extra 2, denoise 2, tonemap 4)
-  // holding 16 uniform buffers, 54 storage images and 17 storage buffers (a
+  // holding 16 uniform buffers, 56 storage images and 17 storage buffers (a
   // large scene's buffers and the denoise stage's are read through their
   // addresses, with no descriptor).
   VkDescriptorPoolSize sizes[] = {
@@ -156,7 +156,7 @@ void Renderer::create_size_dependent() {
   if (plan.extra)
     write_extra_sets(ctx_, extra_, descriptor_pool_, uniform_buffers, raytrace_, res_.extra_list, res_.history,
                      res_.mask);
-  if (plan.denoise) write_denoise_sets(ctx_, denoise_, descriptor_pool_, uniform_buffers, res_.history);
+  if (plan.denoise) write_denoise_sets(ctx_, denoise_, descriptor_pool_, uniform_buffers, res_.history, res_.ldr);
   if (settings_.tonemap) {
     // Parity p writes history[1 - p]; without accumulation the raw colour.
     const bool acc = plan.accumulate;
@@ -252,6 +252,8 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, const FrameRecipe& 
   const uint32_t p = parity_;  // (the tonemap input index 2 is the raw colour)
   const HistoryImages& hist = res_.history;
   const vk::Image& hist_out = hist.colour[1 - p];
+  // The denoise stage's last pass writes the displayed image itself.
+  const bool fused_tonemap = acc && recipe.denoise && denoise_.tonemap;
   VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
   begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
   VK_CHECK(vkBeginCommandBuffer(cmd, &begin));
@@ -329,12 +331,15 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, const FrameRecipe& 
       // back. Its buffers were last read by the previous frame (ordered by the
       // barrier before raytrace), and the guide written by raytrace (the
       // barrier before accumulate).
+      // With the tonemap fused into its last pass it also overwrites the rgba8
+      // image, which the previous frame's copy or presentation read.
       vk::ImageBarrier before_denoise[] = {
           {hist_out.image, kCompute, kWrite, kCompute, kRead | kWrite, kGeneral, kGeneral},
           before_read(hist.count[1 - p]),
           before_read(hist.features[1 - p]),
+          before_write(res_.ldr),
       };
-      vk::image_barriers(ctx_, cmd, before_denoise, 3);
+      vk::image_barriers(ctx_, cmd, before_denoise, fused_tonemap ? 4 : 3);
       vk::begin_stage(ctx_, cmd, slot.timer, kStageDenoise);
       record_denoise(ctx_, cmd, denoise_, slot_index, p, res_.denoise, w, h);
       vk::end_stage(ctx_, cmd, slot.timer, kStageDenoise);
@@ -342,7 +347,7 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, const FrameRecipe& 
     }
   }
 
-  if (settings_.tonemap) {
+  if (settings_.tonemap && !fused_tonemap) {
     // Tonemap reads the accumulated colour (or the raw or denoised colour,
     // made visible above) and overwrites the rgba8 image, which the previous
     // frame's copy or presentation read.

@@ -35,22 +35,27 @@ ABLATIONS = {
         "  if (colour.r < -1e30) raw[pixel_index] = vec4(colour, distance);",
         "the raw colour's buffer store"),
     "raytrace-lanes-4x2": (
-        "raytrace.comp", "  uvec2 pix = uvec2(gl_GlobalInvocationID.x, tile_row * kTileY + gl_LocalInvocationID.y);",
+        "raytrace.comp", "  uvec2 cell = uvec2(gl_GlobalInvocationID.x, tile_row * kTileY + gl_LocalInvocationID.y);",
         """  uint li = gl_LocalInvocationIndex, c = li / 8u, l = li % 8u;
   uvec2 local = uvec2((c % 2u) * 4u + l % 4u, (c / 2u) * 2u + l / 4u);
-  uvec2 pix = uvec2(gl_WorkGroupID.x * kTileX + local.x, tile_row * kTileY + local.y);""",
+  uvec2 cell = uvec2(gl_WorkGroupID.x * kTileX + local.x, tile_row * kTileY + local.y);""",
         "not taken out: lavapipe's 8 lanes as 4x2 pixel blocks instead of rows of 8 (same pixels, same bytes)"),
     "raytrace-lanes-2x4": (
-        "raytrace.comp", "  uvec2 pix = uvec2(gl_GlobalInvocationID.x, tile_row * kTileY + gl_LocalInvocationID.y);",
+        "raytrace.comp", "  uvec2 cell = uvec2(gl_GlobalInvocationID.x, tile_row * kTileY + gl_LocalInvocationID.y);",
         """  uint li = gl_LocalInvocationIndex, c = li / 8u, l = li % 8u;
   uvec2 local = uvec2((c % 4u) * 2u + l % 2u, (c / 4u) * 4u + l / 2u);
-  uvec2 pix = uvec2(gl_WorkGroupID.x * kTileX + local.x, tile_row * kTileY + local.y);""",
+  uvec2 cell = uvec2(gl_WorkGroupID.x * kTileX + local.x, tile_row * kTileY + local.y);""",
         "not taken out: lavapipe's 8 lanes as 2x4 pixel blocks instead of rows of 8 (same pixels, same bytes)"),
     "accumulate-no-history-store": (
         "accumulate.comp",
         "imageStore(hist_out, pix, vec4(result, kChain != 0u ? tagged(target.w, chain) : target.w));",
         "if (result.r < -1e30) imageStore(hist_out, pix, vec4(result, kChain != 0u ? tagged(target.w, chain) : target.w));",
         "the history colour's rgba32f image store (and what only it needs)"),
+    "denoise-no-fused-tonemap-store": (
+        "denoise_atrous.comp",
+        "if (kTonemap != 0u) imageStore(out_ldr, p, display_colour(illum * albedo, u.exposure));",
+        "if (kTonemap != 0u && illum.r < -1e30) imageStore(out_ldr, p, display_colour(illum * albedo, u.exposure));",
+        "the rgba8 store of the tonemap fused into the denoise stage's last pass (and the sRGB encoding)"),
     "accumulate-no-count-store": (
         "accumulate.comp", "imageStore(count_out, pix, vec4(count));",
         "if (count < -1.0) imageStore(count_out, pix, vec4(count));",
@@ -91,8 +96,9 @@ def make_build(exe, name, edit, workdir):
     if edit:
         shader, text, repl, _ = edit
         src = open(os.path.join(ROOT, "shaders", shader)).read()
-        if src.count(text) != 1:
-            raise SystemExit("ablate: %s: the text of ablation %s is not in shaders/%s once" % (name, name, shader))
+        # Every occurrence (the traced and untraced pixels' stores are the same line); none is a stale ablation.
+        if src.count(text) < 1:
+            raise SystemExit("ablate: %s: the text of ablation %s is not in shaders/%s" % (name, name, shader))
         edited = os.path.join(workdir, name + "-" + shader)
         open(edited, "w").write(src.replace(text, repl))
         subprocess.run(["glslangValidator", "-V", "--target-env", "vulkan1.2", "-I" + os.path.join(ROOT, "shaders"),

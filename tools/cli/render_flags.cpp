@@ -63,6 +63,9 @@ void add_render_flags(CLI::App* cmd, RenderFlags& f) {
                   "(default 2; 0: no clamp)");
   cmd->add_option("--denoise-feedback", f.denoise_feedback,
                   "svgf: on: the first a-trous pass's output replaces the colour history, as SVGF does; off (default)");
+  cmd->add_option("--fuse-tonemap", f.fuse_tonemap,
+                  "on: with the denoise stage its last pass also tonemaps, and no tonemap dispatch is recorded "
+                  "(default); off: the separate tonemap stage (to measure the difference; the same bytes)");
   cmd->add_option("--watchdog", f.watchdog,
                   "seconds a frame may take before the run ends with exit 75 naming it (a hung dispatch); auto "
                   "(default): 20 times the longest frame so far, at least 10 s, and for the first frame 300 s or 1 us a "
@@ -259,6 +262,9 @@ Job make_job(const RenderFlags& f) {
     s.watchdog_s = v;
   }
   if (f.debug_hang) s.debug_hang_frame = *f.debug_hang;
+  if (f.fuse_tonemap != "on" && f.fuse_tonemap != "off")
+    throw InputError("--fuse-tonemap: expected on or off, got \"" + f.fuse_tonemap + "\"");
+  s.fuse_tonemap = f.fuse_tonemap == "on";
   if (!f.trace_fraction.empty())
     s.trace_divisor = parse_trace_fraction("--trace-fraction", f.trace_fraction);
   else if (!rec.trace_fraction.empty())

@@ -28,6 +28,7 @@ struct RenderFlags {
   std::string scene_layout = "auto";
   bool inject_nonfinite = false;
   std::string watchdog = "auto";
+  std::string fuse_tonemap = "on";
   std::optional<uint32_t> debug_hang;
   std::string light_sampling = "on";
   uint32_t samples_per_pass = 0;
