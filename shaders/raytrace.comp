@@ -117,14 +117,19 @@ void main() {
   // With a trace fraction below 1 the grid covers the frame's traced pixels
   // only, and the geometry pass's grid (one layer a pixel of the pattern) the others.
   uvec2 cell = uvec2(gl_GlobalInvocationID.x, tile_row * kTileY + gl_LocalInvocationID.y);
-  uvec2 pix = kGeometryOnly != 0u ? untraced_pixel(cell, gl_GlobalInvocationID.z) : traced_pixel(cell);
+  if (kGeometryOnly != 0u) {
+    // Every untraced pixel of the cell (3 of a 2x2 block, or 1): lavapipe
+    // pays about 11 ns an invocation, which one pixel each made a third of the pass.
+    for (uint k = 0u; k + 1u < trace_divisor(); ++k) {
+      uvec2 q = untraced_pixel(cell, k);
+      if (q.x < u.width && q.y < u.height) geometry_only(q, q.y * u.width + q.x);
+    }
+    return;
+  }
+  uvec2 pix = traced_pixel(cell);
   if (pix.x >= u.width || pix.y >= u.height) return;
   vec2 size = vec2(u.width, u.height);
   uint pixel_index = pix.y * u.width + pix.x;
-  if (kGeometryOnly != 0u) {
-    geometry_only(pix, pixel_index);
-    return;
-  }
   // Compensated (Kahan) summation: a plain float sum of thousands of samples
   // drifts (32768 samples of a constant 0.1 came out 3 % low).
   vec3 sum = vec3(0.0), carry = vec3(0.0);

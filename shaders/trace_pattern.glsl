@@ -20,10 +20,9 @@ uvec2 traced_pixel(uvec2 g) {
   return 2u * g + uvec2(phase & 1u, phase >> 1);
 }
 
-// The pixel the geometry pass's invocation at grid position g, layer z
-// traces: the trace grid again, for each of the other divisor - 1 pixels of
-// the pattern (half: the other colour of the checkerboard; a quarter: the
-// other three pixels of every 2x2 block).
+// The geometry pass's z-th pixel of the trace grid's cell g (z < divisor - 1):
+// the pattern's other pixels (half: the other colour of the checkerboard; a
+// quarter: the other three pixels of every 2x2 block).
 uvec2 untraced_pixel(uvec2 g, uint z) {
   uint d = trace_divisor(), phase = trace_phase();
   if (d == kTraceHalf) return uvec2(2u * g.x + ((g.y + phase + 1u) & 1u), g.y);

@@ -148,14 +148,14 @@ void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const Raytrace
                      glm::uvec2 grid, uint32_t divisor) {
   if (divisor != gpu::kTraceAll && st.geometry.pipeline) {
     // The pixels not traced: their first hit, chain and guide (cheap: one ray
-    // and the chain's, coherent), one grid layer for each of the pattern's
-    // other pixels. Then a barrier: both passes write the raw colour buffer
-    // and the chain's images, at other pixels.
+    // and the chain's, coherent), an invocation for the pattern's other pixels
+    // of each cell of the trace grid. Then a barrier: both passes write the
+    // raw colour buffer and the chain's images, at other pixels.
     gpu::RaytracePass pc{0, 0, 1, 0};
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, st.geometry.pipeline);
     vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, st.geometry.layout, 0, 1, &st.sets[slot], 0, nullptr);
     vkCmdPushConstants(cmd, st.geometry.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(pc), &pc);
-    vkCmdDispatch(cmd, (grid.x + gpu::kTileX - 1) / gpu::kTileX, (grid.y + gpu::kTileY - 1) / gpu::kTileY, divisor - 1);
+    vkCmdDispatch(cmd, (grid.x + gpu::kTileX - 1) / gpu::kTileX, (grid.y + gpu::kTileY - 1) / gpu::kTileY, 1);
     vk::memory_barrier(ctx, cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
                        VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT,
                        VK_ACCESS_2_SHADER_STORAGE_READ_BIT | VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT);

@@ -5,8 +5,9 @@ equal wall time and at equal frames, and the frames to recover after a cut.
 Equal wall time is what a viewer sees: the camera moves at a fixed speed per
 second, so a method that renders faster takes smaller steps and more frames in
 the same seconds. For each method the frame time is measured first (`afterglow
-bench --steady` with its flags, median frame wall time of --bench-frames after
-16 of warm-up), then the path is rendered for --seconds of simulated time at
+bench --steady` with its flags: the median frame wall time of --bench-frames
+after 16 of warm-up, in --rounds rounds over every path and method in turn, the
+median of the rounds), then the path is rendered for --seconds of simulated time at
 that rate, and its frames of the last --window seconds (every --stride-th)
 are compared with converged references of their poses (light sampling on,
 --ref-spp, cached): relMSE over the image, its median over those frames.
@@ -14,7 +15,7 @@ are compared with converged references of their poses (light sampling on,
 Equal frames: the same per-frame step for every method (orbit:1, truck:0.03),
 frames --frames-16+1..--frames. After a cut (a jump of 90 degrees around the
 orbit at frame 24, then orbit:1 on): relMSE per frame after it, and the frames
-until it is within 25 % of the method's own error 16-23 frames after the cut.
+until it is within 25 % of the method's own error before the cut (frames 16-23).
 
     python3 tools/eval/realtime_eval.py --size 320x180
     python3 tools/eval/realtime_eval.py --quick     # a small run, for a try
@@ -87,6 +88,7 @@ def main():
     ap.add_argument("--stride", type=int, default=4)
     ap.add_argument("--frames", type=int, default=48)
     ap.add_argument("--bench-frames", type=int, default=16)
+    ap.add_argument("--rounds", type=int, default=3, help="timing rounds, interleaved over paths and methods")
     ap.add_argument("--ref-spp", type=int, default=512)
     ap.add_argument("--paths", default=",".join(SPEEDS))
     ap.add_argument("--methods", default=",".join(METHODS))
@@ -105,14 +107,20 @@ def main():
         eng = ek.Engine(a.bin, a.cache, work)
         ref = lambda pose: eng.reference(a.scene, pose, a.size, a.ref_spp, max_depth, 0, lights="on")
 
-        # Equal wall time.
+        # Equal wall time: the frame times first, interleaved over rounds.
         rows = {}
         device = "?"
+        times = {}
+        for _ in range(a.rounds):
+            for kind in a.paths.split(","):
+                for m in methods:
+                    ms, device = bench_ms(eng, a.scene, "%s:%g" % (kind, SPEEDS[kind] / 60.0), a.size, METHODS[m][0],
+                                          a.bench_frames)
+                    times.setdefault((kind, m), []).append(ms)
         for kind in a.paths.split(","):
             for m in methods:
                 flags = METHODS[m][0]
-                ms, device = bench_ms(eng, a.scene, "%s:%g" % (kind, SPEEDS[kind] / 60.0), a.size, flags,
-                                      a.bench_frames)
+                ms = statistics.median(times[(kind, m)])
                 step = SPEEDS[kind] * ms / 1000.0
                 spec = "%s:%.6g" % (kind, step)
                 n = max(8, int(round(a.seconds * 1000.0 / ms)))
@@ -124,8 +132,8 @@ def main():
             ek.cpu_model(), device, a.size, a.ref_spp))
         say()
         say("Equal wall time: the camera at %s a second; %.1f s of frames, error over the last %.2f s "
-            "(median relMSE of every %dth frame)." % (", ".join("%s %g" % kv for kv in SPEEDS.items()), a.seconds,
-                                                     a.window, a.stride))
+            "(median relMSE of every %dth frame); frame times the median of %d interleaved rounds." % (
+                ", ".join("%s %g" % kv for kv in SPEEDS.items()), a.seconds, a.window, a.stride, a.rounds))
         say()
         say("| path | " + " | ".join(methods) + " |")
         say("|---|" + "---:|" * len(methods))
@@ -157,17 +165,17 @@ def main():
             json.dump({"format": "afterglow-camera-path", "version": 1,
                        "frames": [{k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in p.items()}
                                   for p in poses]}, f)
-        refs = {i: ref(poses[i]) for i in range(cut, cut + 24)}
+        refs = {i: ref(poses[i]) for i in range(16, cut + 24)}
         say()
         say("After a cut (frame %d: 90 degrees around the orbit, then orbit:1): relMSE at frames +0, +1, +2, +4, "
-            "+8 after it, the steady error (frames +16 to +23) and the frames until within 25 %% of it:" % cut)
+            "+8 after it, the error before it (frames 16-23) and the frames until within 25 %% of that:" % cut)
         say()
-        say("| method | +0 | +1 | +2 | +4 | +8 | steady | frames to recover |")
+        say("| method | +0 | +1 | +2 | +4 | +8 | before the cut | frames to recover |")
         say("|---|---:|---:|---:|---:|---:|---:|---:|")
         for m in methods:
-            got = render(eng, a.scene, path_file, cut + 24, a.size, METHODS[m][0], cut)
+            got = render(eng, a.scene, path_file, cut + 24, a.size, METHODS[m][0], 16)
+            steady = statistics.median(rel_mse(got[i], refs[i]) for i in range(16, cut))
             e = [rel_mse(got[cut + k], refs[cut + k]) for k in range(24)]
-            steady = statistics.median(e[16:])
             rec = next((k for k in range(24) if e[k] <= 1.25 * steady), None)
             say("| %s | %.4f | %.4f | %.4f | %.4f | %.4f | %.4f | %s |" % (
                 m, e[0], e[1], e[2], e[4], e[8], steady, rec if rec is not None else "> 23"))
