@@ -53,18 +53,23 @@ TEST_F(View, CaptureReplayedHeadlessGivesTheScreenshotsBytes) {
   EXPECT_EQ(slurp(path("replay.png")), slurp(path("shots/view-0040.png")));
 }
 
-// render --realtime is the window with its defaults (denoise on, a quarter of
-// the pixels traced a frame): the same path gives the screenshot's bytes.
+// render --realtime is the window with its defaults (denoise on): the same
+// path gives the screenshot's bytes, with every pixel traced and with a quarter.
 TEST_F(View, RealtimeRenderGivesTheWindowsBytes) {
   std::string script = write("script.txt", "23 key F12\n24 quit\n");
-  Result r = view(kScene + " --size 160x90 --camera-path orbit:1 --script " + script + " --out " + path("shots"));
-  ASSERT_EQ(r.code, 0) << r.out << r.err;
-  ASSERT_TRUE(fs::exists(path("shots/view-0023.png"))) << r.out;
-  Result rt = run("render " + kScene + " --realtime --size 160x90 --camera-path orbit:1 --frames 24 --stats --out " +
-                  path("rt.png"));
-  ASSERT_EQ(rt.code, 0) << rt.err;
-  EXPECT_NE(rt.out.find("trace fraction 0.25, denoise svgf"), std::string::npos) << rt.out;
-  EXPECT_TRUE(slurp(path("rt.png")) == slurp(path("shots/view-0023.png"))) << "render --realtime differs from the window";
+  for (const std::string fraction : {"", " --trace-fraction 0.25"}) {
+    Result r = view(kScene + " --size 160x90 --camera-path orbit:1 --script " + script + " --out " + path("shots") +
+                    fraction);
+    ASSERT_EQ(r.code, 0) << r.out << r.err;
+    ASSERT_TRUE(fs::exists(path("shots/view-0023.png"))) << r.out;
+    Result rt = run("render " + kScene + " --realtime --size 160x90 --camera-path orbit:1 --frames 24 --stats --out " +
+                    path("rt.png") + fraction);
+    ASSERT_EQ(rt.code, 0) << rt.err;
+    const std::string want = fraction.empty() ? "trace fraction 1, denoise svgf" : "trace fraction 0.25, denoise svgf";
+    EXPECT_NE(rt.out.find(want), std::string::npos) << rt.out;
+    EXPECT_TRUE(slurp(path("rt.png")) == slurp(path("shots/view-0023.png")))
+        << "render --realtime" << fraction << " differs from the window";
+  }
   // Without --realtime the render traces every pixel and does not denoise: other bytes.
   Result full = run("render " + kScene + " --size 160x90 --camera-path orbit:1 --frames 24 --out " + path("full.png"));
   ASSERT_EQ(full.code, 0) << full.err;

@@ -43,7 +43,7 @@ def bench(exe, scene, common, variant):
         subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
         data = json.load(open(out.name))
     c = data["configs"][0]
-    return {k: c[k + "_ms"]["median"] for k in ("raytrace", "accumulate", "tonemap", "extra", "frame_wall")
+    return {k: c[k + "_ms"]["median"] for k in ("raytrace", "accumulate", "tonemap", "extra", "denoise", "frame_wall")
             if k + "_ms" in c}, data
 
 

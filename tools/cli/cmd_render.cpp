@@ -245,8 +245,8 @@ void add_render_command(CLI::App& app, std::function<int()>& action) {
                   "number such as frame_%04d.png writes every frame, else only the last "
                   "(default: out/SCENE.exr and out/SCENE.png)");
   cmd->add_flag("--realtime", c->realtime,
-                "render what the window shows with its defaults: the denoise stage (svgf) and a quarter of the pixels "
-                "traced a frame (--trace-fraction 0.25), every stage the window records; flags given override them");
+                "render what the window shows with its defaults (the denoise stage on, every pixel traced) and every "
+                "stage the window records; flags given override them");
   cmd->add_flag("--stats", c->stats, "print each stage's GPU time and the raytrace stage's Msamples/s");
   cmd->add_flag("--layers", c->layers,
                 "EXR outputs also carry mask (1 where history was accepted) and count (frames accumulated)");

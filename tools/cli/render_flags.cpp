@@ -45,8 +45,7 @@ void add_render_flags(CLI::App* cmd, RenderFlags& f) {
                   "with extra samples: a history of which only part of the footprint matched is kept when its luma "
                   "and the fresh samples' agree within this factor (default 1.5)");
   cmd->add_option("--trace-fraction", f.trace_fraction,
-                  "1: trace every pixel every frame (default; the window's: 0.25); 0.5 or 0.25: trace that fraction, "
-                  "every pixel of a 2x2 "
+                  "1: trace every pixel every frame (default); 0.5 or 0.25: trace that fraction, every pixel of a 2x2 "
                   "block within 4 frames, the rest reprojected from the history (needs accumulation; docs/reprojection.md)");
   cmd->add_option("--samples-per-pass", f.samples_per_pass,
                   "raytrace samples per dispatch (default 0: automatic, at most 32768 loop iterations per pixel)");

@@ -32,7 +32,7 @@ struct RenderFlags {
   std::optional<uint32_t> debug_hang;
   std::string light_sampling = "on";
   uint32_t samples_per_pass = 0;
-  std::string trace_fraction;  // "" = default: a capture's recorded value, else 1 (the window's default: 0.25)
+  std::string trace_fraction;  // "" = default: a capture's recorded value, else 1
   std::string reproject = "chain";
   float clip_gamma = 1.5f, clamp_k = 8.0f;
   // The engine's defaults, so the two cannot drift.
@@ -51,10 +51,14 @@ struct RenderFlags {
 void add_render_flags(CLI::App* cmd, RenderFlags& flags);
 
 // What the window runs with unless told otherwise, and `render --realtime`
-// too: the denoise stage on and a quarter of the pixels traced a frame, with
-// reprojection through chains and extra samples as every sequence has.
+// too: the denoise stage on, with reprojection through chains and extra
+// samples as every sequence has, and every pixel traced: on lavapipe, where
+// the denoise stage takes most of the frame, tracing a quarter of the pixels
+// made the window 10-15 % faster and its error at equal time 1.4-1.9x higher
+// (docs/performance.md, "Real time"); where tracing dominates the frame (a GPU,
+// a large scene) --trace-fraction 0.25 is the faster choice.
 inline constexpr const char* kWindowDenoise = "svgf";
-inline constexpr const char* kWindowTraceFraction = "0.25";
+inline constexpr const char* kWindowTraceFraction = "1";
 // Fills the flags the user left at their defaults with the window's
 // (accumulate reproject; with --accumulate none, no denoise and every pixel).
 void window_defaults(RenderFlags& flags);

@@ -5,7 +5,7 @@ equal wall time and at equal frames, and the frames to recover after a cut.
 Equal wall time is what a viewer sees: the camera moves at a fixed speed per
 second, so a method that renders faster takes smaller steps and more frames in
 the same seconds. For each method the frame time is measured first (`afterglow
-bench --steady` with its flags: the median frame wall time of --bench-frames
+bench --steady` with its flags: the frame's GPU time, its stages' medians over --bench-frames
 after 16 of warm-up, in --rounds rounds over every path and method in turn, the
 median of the rounds), then the path is rendered for --seconds of simulated time at
 that rate, and its frames of the last --window seconds (every --stride-th)
@@ -32,9 +32,9 @@ import evalkit as ek  # noqa: E402
 
 # name: (flags, what it is)
 METHODS = {
-    "window": (["--realtime"], "render --realtime: the window's defaults (trace fraction 0.25, denoise svgf)"),
+    "window": (["--realtime"], "render --realtime: the window's defaults (denoise svgf, every pixel traced)"),
     "window-half": (["--realtime", "--trace-fraction", "0.5"], "the same with half the pixels traced"),
-    "full-svgf": (["--realtime", "--trace-fraction", "1"], "every pixel traced, denoise svgf (the window before)"),
+    "window-quarter": (["--realtime", "--trace-fraction", "0.25"], "the same with a quarter of the pixels traced"),
     "full-off": (["--trace-fraction", "1", "--denoise", "off"], "every pixel traced, no denoise"),
     "quarter-off": (["--trace-fraction", "0.25", "--denoise", "off"], "a quarter traced, no denoise"),
 }
@@ -43,12 +43,13 @@ FIXED = ["orbit:1", "truck:0.03"]
 
 
 def bench_ms(eng, scene, path, size, flags, frames):
-    """Median frame wall time (ms) of one method, as `afterglow bench --steady` measures it."""
+    """A frame's GPU time (ms) of one method: the sum of its stages' medians, as `afterglow bench --steady`
+    measures them (steadier than the frame's wall time, which adds the submit and the fence at each frame)."""
     bench_flags = ["--accumulate", "reproject"]
     f = list(flags)
     if "--realtime" in f:
         f.remove("--realtime")
-        defaults = {"--trace-fraction": "0.25", "--denoise": "svgf"}
+        defaults = {"--trace-fraction": "1", "--denoise": "svgf"}
         for k, v in defaults.items():
             if k not in f:
                 f += [k, v]
@@ -58,7 +59,8 @@ def bench_ms(eng, scene, path, size, flags, frames):
         with open(out.name) as fh:
             data = json.load(fh)
     c = data["configs"][0]
-    return c["frame_wall_ms"]["median"], data["device"]
+    gpu = sum(max(0.0, c[k + "_ms"]["median"]) for k in ("raytrace", "accumulate", "extra", "denoise", "tonemap"))
+    return gpu, data["device"]
 
 
 def render(eng, scene, path, frames, size, flags, first, seed=1):
@@ -76,6 +78,12 @@ def render(eng, scene, path, frames, size, flags, first, seed=1):
 
 def rel_mse(x, ref):
     return ek.metrics(x, ref, None)[0]
+
+
+def both(xs, refs):
+    """Median relMSE and median FLIP (tonemapped, as the window shows it) over pairs of frames."""
+    return (statistics.median(rel_mse(x, r) for x, r in zip(xs, refs)),
+            statistics.median(ek.flip_error(x, r) for x, r in zip(xs, refs)))
 
 
 def main():
@@ -126,8 +134,9 @@ def main():
                 n = max(8, int(round(a.seconds * 1000.0 / ms)))
                 first = max(0, n - max(1, int(round(a.window * 1000.0 / ms))))
                 got = render(eng, a.scene, spec, n, a.size, flags, first)
-                errs = [rel_mse(got[i], ref(ek.path_pose(base, spec, i))) for i in range(first, n, a.stride)]
-                rows[(kind, m)] = (ms, n, statistics.median(errs))
+                frames = range(first, n, a.stride)
+                rows[(kind, m)] = (ms, n) + both([got[i] for i in frames],
+                                                 [ref(ek.path_pose(base, spec, i)) for i in frames])
         say("CPU: %s; device: %s; %s, paper scene, 1 spp a frame, references %d spp (light sampling)" % (
             ek.cpu_model(), device, a.size, a.ref_spp))
         say()
@@ -138,14 +147,16 @@ def main():
         say("| path | " + " | ".join(methods) + " |")
         say("|---|" + "---:|" * len(methods))
         for kind in a.paths.split(","):
-            cells = ["%.2f ms, %.4f" % (rows[(kind, m)][0], rows[(kind, m)][2]) for m in methods]
+            cells = ["%.2f ms, %.4f, %.3f" % (rows[(kind, m)][0], rows[(kind, m)][2], rows[(kind, m)][3])
+                     for m in methods]
             say("| %s | %s |" % (kind, " | ".join(cells)))
         say()
-        say("Cells: frame wall time, relMSE. Methods: " + "; ".join("%s = %s" % (m, METHODS[m][1]) for m in methods))
+        say("Cells: a frame's GPU time, relMSE, FLIP. Methods: " + "; ".join("%s = %s" % (m, METHODS[m][1]) for m in methods))
 
         # Equal frames.
         say()
-        say("Equal frames (same step a frame), median relMSE of frames %d-%d (every 2nd):" % (a.frames - 15, a.frames))
+        say("Equal frames (same step a frame), median relMSE and FLIP of frames %d-%d (every 2nd):" % (
+            a.frames - 15, a.frames))
         say()
         say("| path | " + " | ".join(methods) + " |")
         say("|---|" + "---:|" * len(methods))
@@ -153,8 +164,9 @@ def main():
             cells = []
             for m in methods:
                 got = render(eng, a.scene, spec, a.frames, a.size, METHODS[m][0], a.frames - 16)
-                errs = [rel_mse(got[i], ref(ek.path_pose(base, spec, i))) for i in range(a.frames - 16, a.frames, 2)]
-                cells.append("%.4f" % statistics.median(errs))
+                frames = range(a.frames - 16, a.frames, 2)
+                cells.append("%.4f, %.3f" % both([got[i] for i in frames], [ref(ek.path_pose(base, spec, i))
+                                                                             for i in frames]))
             say("| %s | %s |" % (spec, " | ".join(cells)))
 
         # Recovery after a cut: orbit:1, a 90-degree jump at frame 24, orbit:1 on.

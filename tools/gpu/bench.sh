@@ -2,7 +2,8 @@
 # The GPU benchmark, run from a bundle (tools/gpu/bundle.sh) on a machine that
 # has only a GPU driver: the bench matrix (paper and cover; 1920x1080; 1, 4 and
 # 16 spp; no accumulation, reprojection, reprojection with the denoise stage),
-# then `render --realtime` (the window's defaults) at 1920x1080. Writes every
+# then `render --realtime` (the window's defaults; and with --trace-fraction 0.25)
+# at 1920x1080. Writes every
 # JSON, bench.txt (the raw tables) and table.md into the output folder.
 #
 #   ./bench.sh [--out DIR] [--device NAME_OR_INDEX] [--quick]
@@ -47,9 +48,12 @@ for scene in paper cover; do
     --camera-path orbit:1 --frames "$frames" --warmup "$warmup" --steady --json "$out/bench-$scene.json" \
     "${device[@]}" | tee -a "$out/bench.txt"
 done
-# The window's default frame (denoise, a quarter of the pixels traced, reprojection), headless.
+# The window's default frame (denoise, reprojection), headless; and with a quarter of the pixels traced.
 "$ag" render "$dir/scenes/paper.json" --realtime --size "$size" --frames "$rt_frames" --camera-path orbit:1 \
   --frame-log "$out/realtime-paper.json" --out "$out/realtime-paper.exr" "${device[@]}"
+"$ag" render "$dir/scenes/paper.json" --realtime --trace-fraction 0.25 --size "$size" --frames "$rt_frames" \
+  --camera-path orbit:1 --frame-log "$out/realtime-paper-quarter.json" --out "$out/realtime-paper-quarter.exr" \
+  "${device[@]}"
 
 python3 - "$out" "$warmup" <<'PY' > "$out/table.md" || echo "bench.sh: no python3: the JSON files are in $out" >&2
 import json, os, statistics, sys
@@ -67,13 +71,14 @@ for scene in ("paper", "cover"):
         print("| %d | %s | %s | %s | %s | %s | %s | %s | %s | %.0f |" % (
             c["spp"], c["accumulate"], c["denoise"], m("raytrace_ms"), m("accumulate_ms"), m("extra_ms"),
             m("denoise_ms"), m("tonemap_ms"), m("frame_wall_ms"), c["raytrace_msamples_per_s"]))
-log = json.load(open(os.path.join(out, "realtime-paper.json")))
-frames = log["frames"][min(warmup, len(log["frames"]) - 1):]
 def total(f):
     return sum(v for k, v in f.items() if k.endswith("_ms") and v is not None and v >= 0)
-ms = statistics.median(total(f) for f in frames)
-print("\nrender --realtime (the window's defaults), paper, %s: the frame's GPU time, median of %d frames: %.3f ms" % (
-    "x".join(str(v) for v in log.get("size", [])), len(frames), ms))
+for name, what in (("realtime-paper", "the window's defaults"), ("realtime-paper-quarter", "a quarter traced")):
+    log = json.load(open(os.path.join(out, name + ".json")))
+    frames = log["frames"][min(warmup, len(log["frames"]) - 1):]
+    ms = statistics.median(total(f) for f in frames)
+    print("\nrender --realtime (%s), paper, %s: the frame's GPU time, median of %d frames: %.3f ms" % (
+        what, "x".join(str(v) for v in log.get("size", [])), len(frames), ms))
 PY
 cat "$out/table.md"
 echo "bench.sh: done in $(( $(date +%s) - start )) s; results in $out"
