@@ -109,7 +109,7 @@ def main():
         "%.0f %% (%.1f / %.1f ms)" % (100 * med["acc"], med["acc_ms"], med["rt"]), "<= 25 %", med["acc"] <= 0.25)
     row("tonemap / raytrace", "%.1f %% (%.1f ms)" % (100 * med["tm"], med["tm_ms"]), "<= 5 %", med["tm"] <= 0.05)
     if have_x:
-        row("viewer with its defaults (denoise, trace fraction 0.25), 640x360, 1 spp, orbit 0.5 degree a frame "
+        row("viewer with its defaults (denoise on, every pixel traced), 640x360, 1 spp, orbit 0.5 degree a frame "
             "(steady fps)", "%.1f fps" % med["v360"], ">= 60 fps", med["v360"] >= 60)
         row("viewer, 1280x720", "%.1f fps" % med["v720"], ">= 20 fps", med["v720"] >= 20)
         print("\nViewer main thread per frame (median): 640x360 record + submit %.2f ms, present %.2f ms; "

@@ -54,7 +54,7 @@ void add_render_flags(CLI::App* cmd, RenderFlags& flags);
 // too: the denoise stage on, with reprojection through chains and extra
 // samples as every sequence has, and every pixel traced: on lavapipe, where
 // the denoise stage takes most of the frame, tracing a quarter of the pixels
-// made the window 10-15 % faster and its error at equal time 1.4-1.9x higher
+// made the window 10-15 % faster and its error at equal time 1.7-1.9x higher
 // (docs/performance.md, "Real time"); where tracing dominates the frame (a GPU,
 // a large scene) --trace-fraction 0.25 is the faster choice.
 inline constexpr const char* kWindowDenoise = "svgf";
