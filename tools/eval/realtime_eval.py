@@ -64,16 +64,9 @@ def bench_ms(eng, scene, path, size, flags, frames):
 
 
 def render(eng, scene, path, frames, size, flags, first, seed=1):
-    out = os.path.join(eng.work, "seq")
-    os.makedirs(out, exist_ok=True)
-    for f in os.listdir(out):
-        os.remove(os.path.join(out, f))
-    args = ["render", scene, "--camera-path", path, "--frames", str(frames), "--size", size, "--seed", str(seed),
-            "--out", os.path.join(out, "f_%04d.exr")] + flags
-    if first > 0:
-        args += ["--frame-range", "%d:%d" % (first, frames - 1), "--preroll", str(first)]
-    eng.run(args)
-    return {i: ek.read_exr(os.path.join(out, "f_%04d.exr" % i))[0] for i in range(first, frames)}
+    """The colour of frames first..frames-1 (the ones before rendered unwritten, the history the same)."""
+    got = eng.frames(scene, path, frames, size, 1, flags, seed, lights="on", first=first, layers=False)
+    return {i: v[0] for i, v in got.items()}
 
 
 def rel_mse(x, ref):
