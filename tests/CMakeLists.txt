@@ -64,8 +64,11 @@ add_test(NAME report.committed
           ${CMAKE_SOURCE_DIR}/docs/results.md)
 
 # The GPU bundle from an empty folder, with the bundle's libraries alone, on this machine's driver.
-add_test(NAME gpu.bundle COMMAND ${CMAKE_SOURCE_DIR}/tests/check_bundle.sh ${CMAKE_BINARY_DIR})
-set_tests_properties(gpu.bundle PROPERTIES TIMEOUT 300)
+# A release build's: a sanitizer build carries its runtimes and is about ten times larger.
+if(NOT AFTERGLOW_SANITIZE)
+  add_test(NAME gpu.bundle COMMAND ${CMAKE_SOURCE_DIR}/tests/check_bundle.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(gpu.bundle PROPERTIES TIMEOUT 300)
+endif()
 
 # The peer renderer (Mitsuba 3) converges to our images; skipped without Mitsuba.
 add_test(NAME peer.mitsuba
