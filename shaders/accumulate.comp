@@ -503,7 +503,9 @@ float surface_mismatch(ivec2 q, vec4 r, float t, vec4 target, uint chain) {
   return x;
 }
 
-vec3 spatial_estimate(ivec2 pix, float t, vec4 target, uint chain) {
+// found: false when no neighbour had a finite colour (the estimate is then 0
+// and counts for no frames).
+vec3 spatial_estimate(ivec2 pix, float t, vec4 target, uint chain, out bool found) {
   ivec2 size = ivec2(u.width, u.height);
   ivec2 offs[4] = ivec2[4](ivec2(-1, 0), ivec2(1, 0), ivec2(0, -1), ivec2(0, 1));
   if (trace_divisor() == kTraceQuarter) {
@@ -531,6 +533,7 @@ vec3 spatial_estimate(ivec2 pix, float t, vec4 target, uint chain) {
     x[k] = surface_mismatch(q, r, t, target, chain);
     x_min = min(x_min, x[k]);
   }
+  found = n_all > 0.0;
   if (x_min == kInfinity) return all / max(n_all, 1.0);  // no neighbour on a surface like the pixel's
   vec3 sum = vec3(0.0);
   float weights = 0.0;
@@ -570,8 +573,9 @@ void accumulate_untraced(ivec2 pix, bool primary) {
     features = h.features;
   } else {
     mask |= kMaskSpatial;
-    result = spatial_estimate(pix, t, target, chain);
-    frames = kSpatialCount;
+    bool found;
+    result = spatial_estimate(pix, t, target, chain, found);
+    frames = found ? kSpatialCount : 0.0;
     float y = to_ycocg(result).x;
     fast = vec4(result, y * y);
     if (kDenoise != 0u) {

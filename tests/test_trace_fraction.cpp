@@ -148,6 +148,22 @@ TEST(TraceFraction, UntracedPixelsHaveTheirOwnDistanceAndGuide) {
   EXPECT_EQ(quarter.normal, all.normal);
 }
 
+// Non-finite samples (injected at 2 of every 17 pixels) reach neither the
+// history nor the output when a quarter of the pixels is traced: an untraced
+// pixel's spatial estimate takes only its neighbours' finite colours.
+TEST(TraceFraction, NonFiniteSamplesStayOut) {
+  Scene scene = parse_scene(kScene, "scene.json");
+  RenderSettings s = fraction_settings(40, 24, gpu::kTraceQuarter);
+  s.inject_nonfinite = true;
+  size_t frames = 0;
+  render_sequence(scene, s, parse_camera_path("orbit:2"), 8, {0, 1, 7}, [&](uint32_t f, const FrameImages& img) {
+    for (size_t i = 0; i < img.colour.size(); ++i) ASSERT_TRUE(std::isfinite(img.colour[i])) << "frame " << f << " " << i;
+    for (float c : img.count) ASSERT_TRUE(std::isfinite(c) && c >= 0.0f);
+    ++frames;
+  });
+  EXPECT_EQ(frames, 3u);
+}
+
 // A still camera: an untraced pixel keeps its history exactly, and a traced
 // one blends its new sample in.
 TEST(TraceFraction, StillCameraKeepsTheUntracedHistory) {
