@@ -83,16 +83,10 @@ void trace_chain(vec3 d, Hit h, bool hit, out vec4 target, out uint chain, inout
   target = vec4(d, kInfinity);  // not reached
 }
 
-// The geometry pass (kGeometryOnly): sample 0's camera ray, its first hit,
-// chain and guide, as a traced pixel has them, and no colour (the raw colour
-// is 0: accumulate knows from the trace pattern which pixels have one).
-void geometry_only(uvec2 pix, uint pixel_index) {
-  vec2 uv = (vec2(pix) + u.jitter.xy) / vec2(u.width, u.height);
-  vec3 dir = normalize(u.cam_top_left.xyz + uv.x * u.cam_horizontal.xyz + uv.y * u.cam_vertical.xyz);
-  Hit first;
-  count_ray(kRayCountPath);
-  bool valid = closest_hit(u.cam_origin.xyz, dir, first);
-  float distance = valid ? first.t : kInfinity;
+// What sample 0's first hit leaves besides the colour, traced pixel or not:
+// the denoise stage's guide, and the specular chain's images where there is a
+// chain. Returns the distance as the raw colour keeps it (negated with a chain).
+float store_first_hit(uvec2 pix, uint pixel_index, Hit first, bool valid, vec3 dir, float distance) {
   Guide g = Guide(vec3(1.0), vec3(0.0, 0.0, 1.0), kInfinity);
   if (has(kFeatureGuide)) g = guide_of(first, valid, dir, vec3(1.0), distance);
   if (has(kFeatureChain)) {
@@ -102,11 +96,23 @@ void geometry_only(uvec2 pix, uint pixel_index) {
     if (chain != 0u) {
       imageStore(out_target, ivec2(pix), target);
       imageStore(out_chain, ivec2(pix), uvec4(chain));
-      distance = -distance;
+      distance = -distance;  // shared.h: this pixel has a chain
     }
   }
-  raw[pixel_index] = vec4(0.0, 0.0, 0.0, distance);
   if (has(kFeatureGuide)) guide[pixel_index] = pack_guide(g);
+  return distance;
+}
+
+// The geometry pass (kGeometryOnly): sample 0's camera ray, its first hit,
+// chain and guide, as a traced pixel has them, and no colour (the raw colour
+// is 0: accumulate knows from the trace pattern which pixels have one).
+void geometry_only(uvec2 pix, uint pixel_index) {
+  vec2 uv = (vec2(pix) + u.jitter.xy) / vec2(u.width, u.height);
+  vec3 dir = normalize(u.cam_top_left.xyz + uv.x * u.cam_horizontal.xyz + uv.y * u.cam_vertical.xyz);
+  Hit first;
+  count_ray(kRayCountPath);
+  bool valid = closest_hit(u.cam_origin.xyz, dir, first);
+  raw[pixel_index] = vec4(0.0, 0.0, 0.0, store_first_hit(pix, pixel_index, first, valid, dir, valid ? first.t : kInfinity));
   if (has(kFeatureCountRays))
     for (uint k = 0u; k < kRayCounts; ++k) atomicAdd(ray_count[k], rays[k]);
 }
@@ -179,21 +185,9 @@ void main() {
     if (k == 0u) colour.g = uintBitsToFloat(0x7fc00000u);  // NaN
     if (k == 1u) colour.r = uintBitsToFloat(0x7f800000u);  // +Inf
   }
-  // The guide of the first hit, or with chains of what the chain ends on.
-  Guide g = Guide(vec3(1.0), vec3(0.0, 0.0, 1.0), kInfinity);
-  if (has(kFeatureGuide) && pass.pass == 0u) g = guide_of(first, first_valid, first_dir, vec3(1.0), distance);
-  if (has(kFeatureChain) && pass.pass == 0u) {
-    vec4 target;
-    uint chain;
-    trace_chain(first_dir, first, first_valid, target, chain, g);
-    if (chain != 0u) {
-      imageStore(out_target, ivec2(pix), target);
-      imageStore(out_chain, ivec2(pix), uvec4(chain));
-      distance = -distance;  // shared.h: this pixel has a chain
-    }
-  }
+  // The guide of the first hit (or with chains of what the chain ends on) and the chain, once.
+  if (pass.pass == 0u) distance = store_first_hit(pix, pixel_index, first, first_valid, first_dir, distance);
   raw[pixel_index] = vec4(colour, distance);
-  if (has(kFeatureGuide) && pass.pass == 0u) guide[pixel_index] = pack_guide(g);
   if (has(kFeatureCountRays))
     for (uint k = 0u; k < kRayCounts; ++k) atomicAdd(ray_count[k], rays[k]);
 }

@@ -7,6 +7,7 @@
 
 #include "scene/features.h"
 #include "shared.h"
+#include "util/hash.h"
 #include "vk/barrier.h"
 #include "vk/check.h"
 #include "vk/context.h"
@@ -132,9 +133,7 @@ uint32_t trace_phase(uint32_t divisor, uint32_t seed, uint32_t frame) {
   // order in which the cycle visits the pixels of a 2x2 block, so that the
   // order does not repeat in a pattern the eye picks up.
   const uint32_t cycle = frame / divisor, step = frame % divisor;
-  uint32_t h = (seed ^ 0x85ebca6bu) * 747796405u + cycle * 2891336453u;
-  h = ((h >> ((h >> 28u) + 4u)) ^ h) * 277803737u;
-  h = (h >> 22u) ^ h;
+  const uint32_t h = pcg_hash((seed ^ 0x85ebca6bu) + cycle * 2891336453u);
   if (divisor == gpu::kTraceHalf) return (step + h) & 1u;
   static constexpr uint8_t kOrders[24][4] = {
       {0, 1, 2, 3}, {0, 1, 3, 2}, {0, 2, 1, 3}, {0, 2, 3, 1}, {0, 3, 1, 2}, {0, 3, 2, 1},

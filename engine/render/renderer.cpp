@@ -10,6 +10,7 @@
 #include "camera/camera_path.h"
 #include "shared.h"
 #include "util/error.h"
+#include "util/hash.h"
 #include "vk/barrier.h"
 #include "vk/check.h"
 #include "vk/context.h"
@@ -65,9 +66,7 @@ glm::vec2 frame_jitter(uint32_t seed, uint32_t frame) {
     }
     return r;
   };
-  uint32_t h = seed * 747796405u + 2891336453u;
-  h = ((h >> ((h >> 28u) + 4u)) ^ h) * 277803737u;
-  h = (h >> 22u) ^ h;
+  const uint32_t h = pcg_hash(seed);
   double rx = (h & 0xffffu) / 65536.0, ry = (h >> 16) / 65536.0;
   double x = radical_inverse(frame + 1, 2) + rx, y = radical_inverse(frame + 1, 3) + ry;
   return glm::vec2(float(x - std::floor(x)), float(y - std::floor(y)));

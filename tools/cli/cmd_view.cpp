@@ -120,7 +120,7 @@ int run_view(ViewCommand& c) {
   window_defaults(c.flags);
   Job job = make_job(c.flags);
   RenderSettings s = job.settings;
-  const uint32_t start_mode = c.flags.accumulate.empty() ? gpu::kAccumReproject : s.accumulate;
+  const uint32_t start_mode = s.accumulate;  // window_defaults: reproject unless asked otherwise
   s.accumulate = gpu::kAccumReproject;  // resources for every mode; the keys switch
   const bool start_denoise = s.denoise != gpu::kDenoiseOff;
   s.denoise = gpu::kDenoiseSvgf;  // its resources too: N switches it

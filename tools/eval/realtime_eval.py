@@ -45,22 +45,14 @@ FIXED = ["orbit:1", "truck:0.03"]
 def bench_ms(eng, scene, path, size, flags, frames):
     """A frame's GPU time (ms) of one method: the sum of its stages' medians, as `afterglow bench --steady`
     measures them (steadier than the frame's wall time, which adds the submit and the fence at each frame)."""
-    bench_flags = ["--accumulate", "reproject"]
     f = list(flags)
-    if "--realtime" in f:
+    if "--realtime" in f:  # bench has no --realtime: the window's defaults, spelled out
         f.remove("--realtime")
-        defaults = {"--trace-fraction": "1", "--denoise": "svgf"}
-        for k, v in defaults.items():
+        for k, v in {"--trace-fraction": "1", "--denoise": "svgf"}.items():
             if k not in f:
                 f += [k, v]
-    with tempfile.NamedTemporaryFile(suffix=".json", dir=eng.work) as out:
-        eng.run(["bench", scene, "--camera-path", path, "--size", size, "--spp", "1", "--frames", str(frames),
-                 "--warmup", "16", "--steady", "--repeat", "1", "--json", out.name] + bench_flags + f)
-        with open(out.name) as fh:
-            data = json.load(fh)
-    c = data["configs"][0]
-    gpu = sum(max(0.0, c[k + "_ms"]["median"]) for k in ("raytrace", "accumulate", "extra", "denoise", "tonemap"))
-    return gpu, data["device"]
+    res, device = eng.bench(scene, path, size, [1], ["--accumulate", "reproject"] + f, "on", frames, 16)
+    return sum(res[1][0].values()), device
 
 
 def render(eng, scene, path, frames, size, flags, first, seed=1):
