@@ -3,7 +3,7 @@
 // paper's method). Per pixel: rebuild the world point from this camera's
 // inverse view-projection and the first-hit distance, project it with the
 // previous camera's view-projection, fetch the history there (bilinear, each
-// tap checked against its stored distance), and blend. Rejected pixels start
+// tap checked against the distance the previous frame's raytrace stored), and blend. Rejected pixels start
 // over from this frame's sample alone. A pixel that shows a mirror or glass
 // (kSpecAccumChain) is reprojected by what it shows: the point Q at the end of
 // its specular chain is found again from the previous camera through the same
@@ -30,18 +30,21 @@ bool fast_history() { return (kColour & (kReprojClip | kReprojClamp)) != 0u; }
 
 layout(std140, binding = kAcBindingFrame) uniform FrameBlock { FrameUniforms u; };
 layout(std430, binding = kAcBindingColour) readonly buffer RawBlock { vec4 raw_colour[]; };
+// The history: rgb the accumulated colour, a the frames in it; one store a pixel.
 layout(binding = kAcBindingHistIn, rgba32f) uniform readonly image2D hist_in;
-layout(binding = kAcBindingCountIn, r32f) uniform readonly image2D count_in;
 layout(binding = kAcBindingHistOut, rgba32f) uniform writeonly image2D hist_out;
-layout(binding = kAcBindingCountOut, r32f) uniform writeonly image2D count_out;
+// What the history's pixels showed is the previous frame's raytrace output,
+// kept for this frame (the raytrace stage writes the other copy): its raw
+// colour's distance and, at pixels with a chain, its target's length and chain.
+layout(std430, binding = kAcBindingPrevColour) readonly buffer PrevRawBlock { vec4 prev_raw[]; };
+layout(binding = kAcBindingPrevTarget, rgba32f) uniform readonly image2D prev_target;
+layout(binding = kAcBindingPrevChain, r32ui) uniform readonly uimage2D prev_chain;
 layout(binding = kAcBindingMask, r32ui) uniform writeonly uimage2D mask_out;
 layout(binding = kAcBindingDebugColour, rgba32f) uniform writeonly image2D debug_colour;
 layout(binding = kAcBindingDebugDist, r32f) uniform writeonly image2D debug_dist;
 layout(std140, binding = kAcBindingScene) uniform SceneBlock { SceneUniforms scene; };
 layout(binding = kAcBindingTarget, rgba32f) uniform readonly image2D in_target;
 layout(binding = kAcBindingChain, r32ui) uniform readonly uimage2D in_chain;
-layout(binding = kAcBindingHistChainIn, r32ui) uniform readonly uimage2D hist_chain_in;
-layout(binding = kAcBindingHistChainOut, r32ui) uniform writeonly uimage2D hist_chain_out;
 layout(binding = kAcBindingDebugPos, rgba32f) uniform writeonly image2D debug_pos;
 layout(binding = kAcBindingFastIn, rgba32f) uniform readonly image2D fast_in;
 layout(binding = kAcBindingFastOut, rgba32f) uniform writeonly image2D fast_out;
@@ -68,6 +71,15 @@ bool is_finite(float x) { return (floatBitsToUint(x) & 0x7f800000u) != 0x7f80000
 bool is_finite3(vec3 c) { return is_finite(c.x) && is_finite(c.y) && is_finite(c.z); }
 bool is_sky(float t) { return floatBitsToUint(t) == 0x7f800000u; }  // +infinity
 
+// The path length to what pixel q of the previous frame showed, tagged with
+// its chain (chain.glsl): its first-hit distance, or where it had a chain (the
+// distance negated, shared.h) its target's length, which raytrace tagged.
+float history_length(ivec2 q) {
+  float t = prev_raw[q.y * u.width + q.x].a;
+  if (kChain == 0u) return t;
+  return t < 0.0 ? imageLoad(prev_target, q).w : tagged(t, 0u);
+}
+
 struct History {
   vec3 colour;    // accumulated
   float count;    // frames accumulated
@@ -79,17 +91,6 @@ struct History {
   vec4 features;  // with kDenoise: the history's albedo and mean luma^2, resampled like the colour
 };
 
-// With chains, the history's path length also carries a tag of its chain in
-// its lowest 8 mantissa bits (a relative change below 3e-5, far under the
-// rejection threshold), so every bilinear tap is checked against the chain
-// without another image read: a mirror tap whose path length happens to match
-// a ground pixel's distance is not mixed in. 0 for no chain; the full chain is
-// compared at the strongest tap.
-uint chain_tag(uint chain) { return chain == 0u ? 0u : (((chain * 2654435761u) >> 25) | 0x80u); }
-float tagged(float len, uint chain) {
-  return is_sky(len) ? len : uintBitsToFloat((floatBitsToUint(len) & ~0xffu) | chain_tag(chain));
-}
-uint tag_of(float len) { return floatBitsToUint(len) & 0xffu; }
 
 // The previous camera's ray through continuous image position x (pixels; the
 // image's corner at 0, pixel centres at +0.5), as raytrace.comp makes rays.
@@ -221,7 +222,8 @@ History reproject(ivec2 pix, float t, vec4 target, uint chain, inout uint mask) 
   }
   ivec2 base = ivec2(floor(p));
   vec2 f = p - vec2(base);
-  vec4 taps[4];  // rgb, a = distance (the path's length to what the pixel shows)
+  vec4 taps[4];  // rgb colour, a frames
+  float tap_len[4];  // the path's length to what the pixel showed (history_length)
   ivec2 tap_xy[4];
   float tap_w[4];
   float inv_interp = 0.0;
@@ -231,8 +233,9 @@ History reproject(ivec2 pix, float t, vec4 target, uint chain, inout uint mask) 
     tap_xy[k] = clamp(base + o, ivec2(0), ivec2(size) - 1);
     tap_w[k] = (o.x == 1 ? f.x : 1.0 - f.x) * (o.y == 1 ? f.y : 1.0 - f.y);
     taps[k] = imageLoad(hist_in, tap_xy[k]);
-    inv_interp += tap_w[k] / taps[k].a;  // 1/inf = 0 for sky taps
-    any_sky = any_sky || is_sky(taps[k].a);
+    tap_len[k] = history_length(tap_xy[k]);
+    inv_interp += tap_w[k] / tap_len[k];  // 1/inf = 0 for sky taps
+    any_sky = any_sky || is_sky(tap_len[k]);
   }
   // The paper's test, relative so that it is scale invariant. First against
   // the history distance interpolated at P's position (1/distance, which is
@@ -244,11 +247,11 @@ History reproject(ivec2 pix, float t, vec4 target, uint chain, inout uint mask) 
   bool continuous = !sky && !any_sky && abs(inv_interp * expected - 1.0) <= u.reject_threshold;
   uint tag = chain_tag(chain);
   if (kChain != 0u)
-    for (int k = 0; k < 4; ++k) continuous = continuous && tag_of(taps[k].a) == tag;
+    for (int k = 0; k < 4; ++k) continuous = continuous && tag_of(tap_len[k]) == tag;
   float weight_sum = 0.0, best_w = -1.0;
   ivec2 best = tap_xy[0];
   for (int k = 0; k < 4; ++k) {
-    float t_k = taps[k].a;
+    float t_k = tap_len[k];
     bool same = continuous || (sky ? is_sky(t_k)
                                    : abs(t_k - expected) <= u.reject_threshold * expected &&
                                          (kChain == 0u || tag_of(t_k) == tag));
@@ -261,10 +264,9 @@ History reproject(ivec2 pix, float t, vec4 target, uint chain, inout uint mask) 
     if (w > best_w) {
       best_w = w;
       best = tap_xy[k];
+      h.count = taps[k].a;  // the count of the strongest matching tap
     }
   }
-  // The count of the strongest matching tap (one more read, not four).
-  h.count = imageLoad(count_in, best).r;
   if (weight_sum < 1e-3) {
     mask |= kMaskDistance;
     return h;
@@ -272,8 +274,8 @@ History reproject(ivec2 pix, float t, vec4 target, uint chain, inout uint mask) 
   // The history there must show the same chain: after the camera moved, a
   // mirror may show another object at the same path length. Tags already
   // matched (0 for no chain), so only chain pixels read it, at a tap that
-  // had a chain and so wrote its entry last frame.
-  if (kChain != 0u && chain != 0u && imageLoad(hist_chain_in, best).r != chain) {
+  // had a chain and so had its entry written by last frame's raytrace.
+  if (kChain != 0u && chain != 0u && imageLoad(prev_chain, best).r != chain) {
     mask |= kMaskChainMismatch;
     return h;
   }
@@ -290,8 +292,8 @@ History same_pixel(ivec2 pix) {
   vec4 c = imageLoad(hist_in, pix);
   vec4 fast = fast_history() ? imageLoad(fast_in, pix) : vec4(0.0);
   vec4 features = kDenoise != 0u ? imageLoad(features_in, pix) : vec4(0.0);
-  return History(c.rgb, imageLoad(count_in, pix).r, c.a, true, vec4(vec2(pix) + u.jitter.zw, 0.0, 0.0), fast, 1.0,
-                 features);
+  float distance = kDebug != 0u ? history_length(pix) : 0.0;  // the debug view's alone
+  return History(c.rgb, c.a, distance, true, vec4(vec2(pix) + u.jitter.zw, 0.0, 0.0), fast, 1.0, features);
 }
 
 // YCoCg: luma and two chroma axes, in which a box follows colours better
@@ -355,7 +357,7 @@ void request_extra(ivec2 pix, float have, vec3 partial_colour, float partial_cou
 void accumulate_pixel(ivec2 pix, bool primary) {
   vec4 raw = raw_colour[pix.y * u.width + pix.x];
   vec3 c = raw.rgb;
-  // With chains the history keeps the length of the path to what the pixel
+  // With chains a pixel is reprojected by the length of the path to what it
   // shows, which is the first-hit distance where there is no specular vertex.
   // A negative distance marks a pixel with a chain (shared.h): only those
   // read the target and chain images, which only they wrote this frame.
@@ -458,9 +460,7 @@ void accumulate_pixel(ivec2 pix, bool primary) {
   }
   if (fast_history()) imageStore(fast_out, pix, fast);
   if (kDenoise != 0u) imageStore(features_out, pix, features);
-  imageStore(hist_out, pix, vec4(result, kChain != 0u ? tagged(target.w, chain) : target.w));
-  if (kChain != 0u && chain != 0u) imageStore(hist_chain_out, pix, uvec4(chain));
-  imageStore(count_out, pix, vec4(count));
+  imageStore(hist_out, pix, vec4(result, count));
   if (kWriteMask != 0u) imageStore(mask_out, pix, uvec4(mask | (h.valid ? kMaskAccepted : 0u)));
   if (kDebug != 0u) {
     // A partial footprint's history, to be tested by extra.comp, shows as fetched.
@@ -591,9 +591,7 @@ void accumulate_untraced(ivec2 pix, bool primary) {
 
   if (fast_history()) imageStore(fast_out, pix, fast);
   if (kDenoise != 0u) imageStore(features_out, pix, features);
-  imageStore(hist_out, pix, vec4(result, kChain != 0u ? tagged(target.w, chain) : target.w));
-  if (kChain != 0u && chain != 0u) imageStore(hist_chain_out, pix, uvec4(chain));
-  imageStore(count_out, pix, vec4(frames));
+  imageStore(hist_out, pix, vec4(result, frames));
   if (kWriteMask != 0u) imageStore(mask_out, pix, uvec4(mask | (h.valid ? kMaskAccepted : 0u)));
   if (kDebug != 0u) {
     imageStore(debug_colour, pix, vec4(h.colour, h.valid ? h.count : 0.0));

@@ -4,6 +4,21 @@
 // (fresnel_dielectric), scene_access.glsl and a uniform
 // block named `scene` (SceneUniforms).
 
+// The path length to what a pixel shows, as the next frame's reprojection
+// reads it, carries a tag of the pixel's chain in its lowest 8 mantissa bits (a
+// relative change below 3e-5, far under the rejection threshold), so every
+// bilinear tap is checked against the chain without another image read: a
+// mirror tap whose path length happens to match a ground pixel's distance is
+// not mixed in. 0 for no chain; the full chain is compared at the strongest
+// tap. The raytrace stage tags the target's length (chain pixels), the
+// accumulate stage a first-hit distance as it reads it (no chain).
+uint chain_tag(uint chain) { return chain == 0u ? 0u : (((chain * 2654435761u) >> 25) | 0x80u); }
+float tagged(float len, uint chain) {
+  return floatBitsToUint(len) == 0x7f800000u ? len  // the sky (+inf) stays
+                                             : uintBitsToFloat((floatBitsToUint(len) & ~0xffu) | chain_tag(chain));
+}
+uint tag_of(float len) { return floatBitsToUint(len) & 0xffu; }
+
 // 1: a perfect mirror (a metal lobe alone, no fuzz); 2: a smooth dielectric (a
 // dielectric lobe alone); 0: anything else (diffuse, glossy, mixtures, lights),
 // where the chain ends. Lobe probabilities are weights divided by their sum,

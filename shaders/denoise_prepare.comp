@@ -12,8 +12,7 @@
 #include "guide.glsl"
 #include "denoise.glsl"
 
-layout(binding = kDnBindingHistory, rgba32f) uniform readonly image2D history;
-layout(binding = kDnBindingCount, r32f) uniform readonly image2D count_image;
+layout(binding = kDnBindingHistory, rgba32f) uniform readonly image2D history;  // rgb colour, a frames
 layout(binding = kDnBindingFeatures, rgba32f) uniform readonly image2D features;
 
 // Frames of history below which the moments do not give the variance (a
@@ -36,8 +35,9 @@ float gradient(float z, float before, float after) {
 
 void denoise_pixel(ivec2 pix) {
   uint i = pixel_index(pix);
-  vec3 c = imageLoad(history, pix).rgb;
-  float n = imageLoad(count_image, pix).r;
+  vec4 hist = imageLoad(history, pix);
+  vec3 c = hist.rgb;
+  float n = hist.a;
   vec4 f = imageLoad(features, pix);
   // Rounded to half, as aux keeps it, so that the last pass's multiply undoes
   // this division exactly. A channel of (nearly) no reflectance is not divided.

@@ -20,8 +20,7 @@ layout(std430, binding = kExBindingList) readonly buffer ListBlock {
   ExtraListHeader header;
   uvec4 entries[];  // shared.h kExtraPartial
 };
-layout(binding = kExBindingHistory, rgba32f) uniform image2D history;
-layout(binding = kExBindingCount, r32f) uniform image2D count_image;
+layout(binding = kExBindingHistory, rgba32f) uniform image2D history;  // rgb colour, a frames
 layout(binding = kExBindingMask, r32ui) uniform uimage2D mask_image;
 layout(push_constant) uniform ExtraPush { uint write_mask; };
 
@@ -69,7 +68,7 @@ void add_samples(uvec2 pix, uint pixel_index, uint k, vec3 partial_colour, float
   // Without finite extra samples the test has the frame's own sample alone.
   float fresh_luma = used > 0u ? luma_sum / float(k + 1u) : min(dot(hist.rgb, kLuma), limit);
   // Weighted by samples: the history holds count frames of S samples each.
-  float n = imageLoad(count_image, ivec2(pix)).r;
+  float n = hist.a;
   float s = float(u.extra.z);
   float w = float(used) / (n * s + float(used));
   vec3 fresh = used > 0u ? mix(hist.rgb, mean, w) : hist.rgb;
@@ -81,10 +80,7 @@ void add_samples(uvec2 pix, uint pixel_index, uint k, vec3 partial_colour, float
     fresh = mix(partial_colour, fresh, max(a, count / (partial_count + count)));
     count += partial_count;
   }
-  if (used > 0u || kept) {
-    imageStore(history, ivec2(pix), vec4(fresh, hist.a));
-    imageStore(count_image, ivec2(pix), vec4(count));
-  }
+  if (used > 0u || kept) imageStore(history, ivec2(pix), vec4(fresh, count));
   if (write_mask != 0u) {
     uint m = imageLoad(mask_image, ivec2(pix)).r;
     if (kept) m |= kMaskAccepted;

@@ -106,7 +106,8 @@ float store_first_hit(uvec2 pix, uint pixel_index, Hit first, bool valid, vec3 d
     uint chain;
     trace_chain(dir, first, valid, target, chain, g);
     if (chain != 0u) {
-      imageStore(out_target, ivec2(pix), target);
+      // Tagged (chain.glsl): the next frame's reprojection reads it as this pixel's history length.
+      imageStore(out_target, ivec2(pix), vec4(target.xyz, tagged(target.w, chain)));
       imageStore(out_chain, ivec2(pix), uvec4(chain));
       distance = -distance;  // shared.h: this pixel has a chain
     }

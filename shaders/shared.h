@@ -133,24 +133,26 @@ AG_CONST kTriSmooth = 1u;  // Triangle.p1's w bits: the corners' normals differ 
 // Descriptor set 0 of the reprojection-accumulate stage.
 AG_CONST kAcBindingFrame = 0;        // uniform FrameUniforms
 AG_CONST kAcBindingColour = 1;       // storage buffer, this frame's raw colour and first-hit distance (kRtBindingColour), read
-// History colour and distance share one texel (rgb, a = first-hit distance of
-// the frame that wrote it): the reprojection reads four neighbours, and on
-// lavapipe every image read costs about 2.5 ms per 1280x720 pass.
-AG_CONST kAcBindingHistIn = 2;       // rgba32f, previous accumulated colour + its distance, read
-AG_CONST kAcBindingCountIn = 3;      // r32f, frames accumulated in the previous history, read
-AG_CONST kAcBindingHistOut = 4;      // rgba32f, new accumulated colour + this frame's distance, written
-AG_CONST kAcBindingCountOut = 5;     // r32f, frames accumulated in the new history, written
+// The history's colour and its frames share one texel (rgb, a = frames), one
+// store a pixel: on lavapipe every image access costs about 2.5 ms per
+// 1280x720 pass. What each history pixel showed (the distance the paper's test
+// compares, and the chain) needs no store of its own: it is the previous
+// frame's raytrace output, double-buffered (raytrace writes one copy while
+// accumulate reads the other as the history's).
+AG_CONST kAcBindingHistIn = 2;       // rgba32f, the previous history: rgb accumulated colour, a frames in it, read
+AG_CONST kAcBindingPrevColour = 3;   // storage buffer, the previous frame's raw colour (its distances), read
+AG_CONST kAcBindingHistOut = 4;      // rgba32f, the new history (rgb colour, a frames), written
+AG_CONST kAcBindingPrevTarget = 5;   // rgba32f, the previous frame's chain targets (w its tagged length), read
 AG_CONST kAcBindingMask = 6;         // r32ui, kMask* bits, written
 AG_CONST kAcBindingDebugColour = 7;  // rgba32f, reprojected history colour (frame dump only), written
 AG_CONST kAcBindingDebugDist = 8;    // r32f, reprojected history distance (frame dump only), written
 AG_CONST kAcBindingScene = 9;       // uniform SceneUniforms (the chain's objects)
 AG_CONST kAcBindingTarget = 10;      // rgba32f, this frame's chain target Q and path length, read
 AG_CONST kAcBindingChain = 11;       // r32ui, this frame's chain, read
-AG_CONST kAcBindingHistChainIn = 12; // r32ui, the chain of the previous history, read
-AG_CONST kAcBindingHistChainOut = 13;// r32ui, this frame's chain into the new history, written
-AG_CONST kAcBindingFastIn = 15;      // rgba32f, the short ("fast") history: rgb mean, a mean of Y^2 (YCoCg luma), read
-AG_CONST kAcBindingFastOut = 16;     // rgba32f, the short history, written
-AG_CONST kAcBindingDebugPos = 14;    // rgba32f, where the history was fetched: xy old image position, z solver iterations, w residual (frame dump only)
+AG_CONST kAcBindingPrevChain = 12;   // r32ui, the previous frame's chains, read
+AG_CONST kAcBindingFastIn = 14;      // rgba32f, the short ("fast") history: rgb mean, a mean of Y^2 (YCoCg luma), read
+AG_CONST kAcBindingFastOut = 15;     // rgba32f, the short history, written
+AG_CONST kAcBindingDebugPos = 13;    // rgba32f, where the history was fetched: xy old image position, z solver iterations, w residual (frame dump only)
 
 // Each accumulate invocation handles a row of pixels: lavapipe pays a fixed
 // cost per invocation (about 11 ns per pixel per dispatch at one pixel each).
@@ -226,17 +228,16 @@ AG_CONST kExtraSampleBase = 0x80000000u;  // extra sample j of a pixel is sample
 // Descriptor set 0 of the extra-sample stage; kRtBindingFrame, kRtBindingScene
 // and kRtBindingRayCount as in the raytrace stage.
 AG_CONST kExBindingList = 2;      // storage buffer: ExtraListHeader, then uvec4 entries (kExtraEntry*)
-AG_CONST kExBindingHistory = 3;   // rgba32f, this frame's history colour (accumulate's output), read and written
-AG_CONST kExBindingCount = 4;     // r32f, this frame's history count, read and written
-AG_CONST kExBindingMask = 6;      // r32ui, the mask: the extra samples in bits kMaskExtraShift.., read and written
+AG_CONST kExBindingHistory = 3;   // rgba32f, this frame's history, colour and frames (accumulate's output), read and written
+AG_CONST kExBindingMask = 4;      // r32ui, the mask: the extra samples in bits kMaskExtraShift.., read and written
 // Accumulate's binding of the list, and its switch.
-AG_CONST kAcBindingExtraList = 17;   // storage buffer, the extra-sample list (kSpecAccumExtra), appended to
+AG_CONST kAcBindingExtraList = 16;   // storage buffer, the extra-sample list (kSpecAccumExtra), appended to
 AG_CONST kSpecAccumExtra = 5;        // 1: append pixels that lost or lack history to the extra-sample list
 AG_CONST kSpecAccumLargeScene = 6;   // 1: the scene in buffers with a BVH (kFeatureBvh), for the chain solve
 AG_CONST kSpecAccumDenoise = 7;      // 1: also accumulate the denoise stage's albedo and luma moment (kAcBindingFeatures*)
-AG_CONST kAcBindingGuide = 18;       // storage buffer, this frame's guide (kRtBindingGuide), read with kSpecAccumDenoise
-AG_CONST kAcBindingFeaturesIn = 19;  // rgba32f, the history's albedo (rgb) and mean luma^2 (a), read
-AG_CONST kAcBindingFeaturesOut = 20; // rgba32f, the same, written
+AG_CONST kAcBindingGuide = 17;       // storage buffer, this frame's guide (kRtBindingGuide), read with kSpecAccumDenoise
+AG_CONST kAcBindingFeaturesIn = 18;  // rgba32f, the history's albedo (rgb) and mean luma^2 (a), read
+AG_CONST kAcBindingFeaturesOut = 19; // rgba32f, the same, written
 
 // The denoise stage (denoise_stage.h, shaders/denoise_*.comp): spatiotemporal
 // variance-guided filtering (SVGF, Schied et al. 2017) of the accumulated
@@ -273,11 +274,10 @@ struct DenoisePass {
 // r g, b and the history's length in frames).
 // Descriptor set 0 of the denoise passes.
 AG_CONST kDnBindingFrame = 0;      // uniform FrameUniforms
-AG_CONST kDnBindingHistory = 1;    // rgba32f, this frame's accumulated colour (rgb), read by prepare; written by the
-                                   // first a-trous pass with kSpecDnFeedback
-AG_CONST kDnBindingCount = 2;      // r32f, this frame's history length, read
-AG_CONST kDnBindingFeatures = 3;   // rgba32f, the history's albedo and luma moment (kAcBindingFeaturesOut), read
-AG_CONST kDnBindingLdr = 4;        // rgba8, the displayed image, written by the last a-trous pass with kSpecDnTonemap
+AG_CONST kDnBindingHistory = 1;    // rgba32f, this frame's history, rgb accumulated colour and a its frames, read by
+                                   // prepare; its rgb written by the first a-trous pass with kSpecDnFeedback
+AG_CONST kDnBindingFeatures = 2;   // rgba32f, the history's albedo and luma moment (kAcBindingFeaturesOut), read
+AG_CONST kDnBindingLdr = 3;        // rgba8, the displayed image, written by the last a-trous pass with kSpecDnTonemap
 AG_CONST kSpecDnLast = 0;          // a-trous: 1 for the last pass (multiplies the albedo back, writes the output)
 AG_CONST kSpecDnFeedback = 1;      // a-trous: 1 where the first pass's output replaces the colour history
 AG_CONST kSpecDnTonemap = 2;       // a-trous, last pass: 1 to tonemap its output into kDnBindingLdr (no tonemap dispatch)

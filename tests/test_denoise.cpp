@@ -97,20 +97,18 @@ class Harness {
     u.alpha = settings_.alpha;
     u.alpha_floor = settings_.alpha_floor;
     std::memcpy(uniforms_.mapped, &u, sizeof(u));
-    // Staging: colour (rgba), features (rgba), count, guide (uvec4), then the output's place.
+    // Staging: the history (rgb colour, a count), features (rgba), a word unused, guide (uvec4), then the output's place.
     auto* f = static_cast<float*>(staging_.mapped);
     float* colour = f;
     float* features = f + 4 * n;
-    float* count = f + 8 * n;
     auto* guide = reinterpret_cast<uint32_t*>(f + 9 * n);
     for (size_t i = 0; i < n; ++i) {
       for (int c = 0; c < 3; ++c) {
         colour[4 * i + c] = in.colour[i][c];
         features[4 * i + c] = in.albedo[i][c];
       }
-      colour[4 * i + 3] = in.depth[i];
+      colour[4 * i + 3] = in.count[i];
       features[4 * i + 3] = in.moment[i];
-      count[i] = in.count[i];
       guide[4 * i] = glm::packHalf2x16(glm::vec2(in.albedo[i].r, in.albedo[i].g));
       guide[4 * i + 1] = glm::packHalf2x16(glm::vec2(in.albedo[i].b, 0.0f));
       guide[4 * i + 2] = pack_normal(in.normal[i]);
@@ -120,10 +118,10 @@ class Harness {
     begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
     VK_CHECK(vkBeginCommandBuffer(cmd_, &begin));
     // Parity 0 filters history[1] (what that frame's accumulate wrote).
-    const vk::Image* images[] = {&res_.history.colour[1], &res_.history.features[1], &res_.history.count[1]};
-    const VkDeviceSize offsets[] = {0, 16 * n, 32 * n};
+    const vk::Image* images[] = {&res_.history.colour[1], &res_.history.features[1]};
+    const VkDeviceSize offsets[] = {0, 16 * n};
     constexpr auto kCopy = VK_PIPELINE_STAGE_2_COPY_BIT, kCompute = VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT;
-    for (int k = 0; k < 3; ++k) {
+    for (int k = 0; k < 2; ++k) {
       vk::image_barrier(ctx_, cmd_, {images[k]->image, VK_PIPELINE_STAGE_2_NONE, VK_ACCESS_2_NONE, kCopy,
                                      VK_ACCESS_2_TRANSFER_WRITE_BIT, VK_IMAGE_LAYOUT_UNDEFINED,
                                      VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL});

@@ -60,11 +60,11 @@ TEST_F(Cli, AnAddressSpaceLimitRefusesTheSizeBeforeAllocating) {
 TEST_F(Cli, OutOfDeviceMemoryNamesTheImageAndExits75) {
   const std::string scene = write("scene.json", kScene);
   // Device-local allocations in order: the specular chain's target and chain,
-  // then the first history colour.
+  // then the first history (colour and count).
   Result r = run("render " + scene + " --validation --frames 2 --camera-path orbit:1 --accumulate reproject "
                  "--debug-fail device-alloc:3 --out " + path("o.exr"));
   EXPECT_EQ(r.code, 75) << r.err;
-  EXPECT_TRUE(contains(r.err, "out of device memory allocating the history colour (64x36 rgba32f")) << r.err;
+  EXPECT_TRUE(contains(r.err, "out of device memory allocating the history colour and count (64x36 rgba32f")) << r.err;
   EXPECT_TRUE(contains(r.err, "VK_ERROR_OUT_OF_DEVICE_MEMORY")) << r.err;
   expect_one_line(r);
   expect_no_outputs();

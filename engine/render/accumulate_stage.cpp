@@ -11,13 +11,15 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, const Accumulate
   std::vector<VkDescriptorType> bindings = {
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kAcBindingFrame
       VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // the raw colour and distance
-      image, image,                       // history in, count in
-      image, image,                       // history out, count out
+      image,                              // history in
+      VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // the previous frame's raw colour
+      image,                              // history out
+      image,                              // the previous frame's targets
       image,                              // mask
       image, image,                       // debug colour, debug distance
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kAcBindingScene
       image, image,                       // target, chain
-      image, image,                       // history chain in, out
+      image,                              // the previous frame's chains
       image,                              // debug position
       image, image,                       // short history in, out
       VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kAcBindingExtraList
@@ -56,19 +58,19 @@ void write_accumulate_sets(const vk::Context& ctx, AccumulateStage& st, VkDescri
       const HistoryImages& h = *in.history;
       std::vector<vk::DescriptorWrite> writes = {
           {gpu::kAcBindingFrame, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, frame_uniforms[slot]},
-          {gpu::kAcBindingColour, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, in.raw->buffer},
+          // Parity p: raytrace wrote copy p of its outputs this frame, copy 1 - p the frame before.
+          {gpu::kAcBindingColour, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, in.raw[parity]->buffer},
           {gpu::kAcBindingHistIn, image, VK_NULL_HANDLE, h.colour[parity].view},
-          {gpu::kAcBindingCountIn, image, VK_NULL_HANDLE, h.count[parity].view},
+          {gpu::kAcBindingPrevColour, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, in.raw[1 - parity]->buffer},
           {gpu::kAcBindingHistOut, image, VK_NULL_HANDLE, h.colour[1 - parity].view},
-          {gpu::kAcBindingCountOut, image, VK_NULL_HANDLE, h.count[1 - parity].view},
+          {gpu::kAcBindingPrevTarget, image, VK_NULL_HANDLE, in.target[1 - parity]->view},
           {gpu::kAcBindingMask, image, VK_NULL_HANDLE, in.mask->view},
           {gpu::kAcBindingDebugColour, image, VK_NULL_HANDLE, in.debug_colour->view},
           {gpu::kAcBindingDebugDist, image, VK_NULL_HANDLE, in.debug_distance->view},
           {gpu::kAcBindingScene, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, in.scene->block.buffer},
-          {gpu::kAcBindingTarget, image, VK_NULL_HANDLE, in.target->view},
-          {gpu::kAcBindingChain, image, VK_NULL_HANDLE, in.chain_image->view},
-          {gpu::kAcBindingHistChainIn, image, VK_NULL_HANDLE, h.chain[parity].view},
-          {gpu::kAcBindingHistChainOut, image, VK_NULL_HANDLE, h.chain[1 - parity].view},
+          {gpu::kAcBindingTarget, image, VK_NULL_HANDLE, in.target[parity]->view},
+          {gpu::kAcBindingChain, image, VK_NULL_HANDLE, in.chain_image[parity]->view},
+          {gpu::kAcBindingPrevChain, image, VK_NULL_HANDLE, in.chain_image[1 - parity]->view},
           {gpu::kAcBindingDebugPos, image, VK_NULL_HANDLE, in.debug_position->view},
           {gpu::kAcBindingFastIn, image, VK_NULL_HANDLE, h.fast[parity].view},
           {gpu::kAcBindingFastOut, image, VK_NULL_HANDLE, h.fast[1 - parity].view},

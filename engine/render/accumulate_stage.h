@@ -14,10 +14,11 @@
 
 namespace ag {
 
+// What each pixel of a history showed (its distance and chain) is not here:
+// it is the raytrace output of the frame that wrote it (FrameResources: raw,
+// target and chain, double-buffered like these).
 struct HistoryImages {
-  std::array<vk::Image, 2> colour;  // rgba32f: rgb accumulated, a = first-hit distance of the frame that wrote it
-  std::array<vk::Image, 2> count;   // r32f: frames accumulated
-  std::array<vk::Image, 2> chain;   // r32ui: the specular chain of the frame that wrote it (1x1 without chains)
+  std::array<vk::Image, 2> colour;  // rgba32f: rgb accumulated, a = frames accumulated
   std::array<vk::Image, 2> fast;    // rgba32f: the short history, rgb mean, a mean luma^2 (1x1 without colour tests)
   std::array<vk::Image, 2> features;// rgba32f: the denoise stage's albedo and mean luma^2 (1x1 without it)
 };
@@ -33,8 +34,10 @@ struct AccumulateVariant {
   bool denoise = false;       // also the denoise stage's albedo and moment (shared.h kSpecAccumDenoise)
 };
 
+// The raytrace outputs by copy: parity p reads copy p as this frame's and
+// copy 1 - p as the history's (what its pixels showed).
 struct AccumulateInputs {
-  const vk::Buffer* raw;  // the raw colour buffer: rgb colour, a first-hit distance (shared.h kRtBindingColour)
+  std::array<const vk::Buffer*, 2> raw;  // the raw colour buffer: rgb colour, a first-hit distance (shared.h kRtBindingColour)
   const HistoryImages* history;
   const vk::Image* mask;
   const vk::Image* debug_colour;  // may be the same as a real target when debug is off (never written)
@@ -42,8 +45,8 @@ struct AccumulateInputs {
   const vk::Image* debug_position;  // where the history was fetched (frame dump)
   const SceneBuffers* scene = nullptr;  // the raytrace stage's
   // The specular chains' images (shared.h kChain*); 1x1 stand-ins without them.
-  const vk::Image* target;
-  const vk::Image* chain_image;
+  std::array<const vk::Image*, 2> target;
+  std::array<const vk::Image*, 2> chain_image;
   const vk::Buffer* extra_list;  // shared.h ExtraListHeader (a stand-in without extra samples)
   const vk::Buffer* guide;       // shared.h kRtBindingGuide (a stand-in without the denoise stage)
 };

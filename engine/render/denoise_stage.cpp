@@ -13,7 +13,6 @@ std::vector<VkDescriptorType> bindings() {
   return {
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kDnBindingFrame
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kDnBindingHistory
-      VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kDnBindingCount
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kDnBindingFeatures
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kDnBindingLdr
   };
@@ -56,7 +55,6 @@ void write_denoise_sets(const vk::Context& ctx, DenoiseStage& st, VkDescriptorPo
                             {
                                 {gpu::kDnBindingFrame, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, frame_uniforms[slot]},
                                 {gpu::kDnBindingHistory, image, VK_NULL_HANDLE, h.colour[1 - parity].view},
-                                {gpu::kDnBindingCount, image, VK_NULL_HANDLE, h.count[1 - parity].view},
                                 {gpu::kDnBindingFeatures, image, VK_NULL_HANDLE, h.features[1 - parity].view},
                                 {gpu::kDnBindingLdr, image, VK_NULL_HANDLE, ldr.view},
                             });

@@ -13,9 +13,8 @@ std::vector<VkDescriptorType> extra_bindings() {
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kRtBindingScene
       VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kExBindingList
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kExBindingHistory
-      VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kExBindingCount
-      VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kRtBindingRayCount
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kExBindingMask
+      VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kRtBindingRayCount
   };
   return bindings;
 }
@@ -42,7 +41,6 @@ void write_extra_sets(const vk::Context& ctx, ExtraStage& st, VkDescriptorPool p
           {gpu::kRtBindingScene, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, raytrace.scene.block.buffer},
           {gpu::kExBindingList, buffer, list.buffer},
           {gpu::kExBindingHistory, image, VK_NULL_HANDLE, history.colour[1 - parity].view},
-          {gpu::kExBindingCount, image, VK_NULL_HANDLE, history.count[1 - parity].view},
           {gpu::kRtBindingRayCount, buffer, raytrace.ray_count.buffer},
           {gpu::kExBindingMask, image, VK_NULL_HANDLE, mask.view},
       };

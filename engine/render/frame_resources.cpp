@@ -62,18 +62,19 @@ void create_frame_resources(const vk::Context& ctx, FrameResources& r, uint32_t 
   };
   constexpr VkFormat kRgba32f = VK_FORMAT_R32G32B32A32_SFLOAT, kR32f = VK_FORMAT_R32_SFLOAT,
                      kR32ui = VK_FORMAT_R32_UINT;
-  std::vector<ImagePlan> images = {{&r.target, "the specular chain's target", chain, kRgba32f},
-                                   {&r.chain, "the specular chain", chain, kR32ui}};
+  std::vector<ImagePlan> images = {{&r.target[0], "the specular chain's target", chain, kRgba32f},
+                                   {&r.chain[0], "the specular chain", chain, kR32ui}};
   if (acc) {
     // History stays fp32: at alpha 0.01 an fp16 running blend stalls (the
     // increment falls below half an ulp) and biases the mean.
     for (int i = 0; i < 2; ++i) {
-      images.push_back({&r.history.colour[i], "the history colour", true, kRgba32f});
-      images.push_back({&r.history.count[i], "the history count", true, kR32f});
-      images.push_back({&r.history.chain[i], "the history chain", chain, kR32ui});
+      images.push_back({&r.history.colour[i], "the history colour and count", true, kRgba32f});
       images.push_back({&r.history.fast[i], "the short history", plan.fast, kRgba32f});
       images.push_back({&r.history.features[i], "the history's albedo and moment", dn, kRgba32f});
     }
+    // The raytrace outputs' second copy (the history's view of what its pixels showed).
+    images.push_back({&r.target[1], "the specular chain's second target", chain, kRgba32f});
+    images.push_back({&r.chain[1], "the second specular chain", chain, kR32ui});
     images.push_back({&r.mask, "the accumulate mask", true, kR32ui});
     // Written only for the frame dump.
     images.push_back({&r.debug_colour, "the dump's history colour", dbg, kRgba32f});
@@ -89,7 +90,8 @@ void create_frame_resources(const vk::Context& ctx, FrameResources& r, uint32_t 
                            addressed = storage | VK_BUFFER_USAGE_SHADER_DEVICE_ADDRESS_BIT;
   const VkDeviceSize n = VkDeviceSize(w) * h, dn_n = dn ? n : 1;
   std::vector<BufferPlan> buffers = {
-      {&r.raw, "the raw colour", n * 16, storage | src, false},
+      {&r.raw[0], "the raw colour", n * 16, storage | src, false},
+      {&r.raw[1], "the second raw colour", (acc ? n : 1) * 16, storage | src, false},
       // The extra-sample list: its header, then an entry for every pixel at most
       // (a 1-entry stand-in without extra samples).
       {&r.extra_list, "the extra-sample list",
@@ -105,7 +107,6 @@ void create_frame_resources(const vk::Context& ctx, FrameResources& r, uint32_t 
   if (acc) {
     buffers.push_back({&r.readback_colour, "the colour's read-back", n * 16, dst, true});
     buffers.push_back({&r.readback_mask, "the mask's read-back", n * 4, dst, true});
-    buffers.push_back({&r.readback_count, "the count's read-back", n * 4, dst, true});
   }
   if (dbg) {
     buffers.push_back({&r.readback_debug_colour, "the dump's colour read-back", n * 16, dst, true});
@@ -163,10 +164,13 @@ FrameImages copy_frame_images(const FrameResources& r, bool accumulated, bool de
   }
   if (accumulated) {
     copy_out(r.readback_colour, out.colour, 4 * n);
-    // The history keeps its distance in alpha; the output is an opaque image.
-    for (size_t i = 0; i < n; ++i) out.colour[4 * i + 3] = 1.0f;
+    // The history keeps its frames in alpha; the output is an opaque image.
+    out.count.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+      out.count[i] = out.colour[4 * i + 3];
+      out.colour[4 * i + 3] = 1.0f;
+    }
     copy_out(r.readback_mask, out.mask, n);
-    copy_out(r.readback_count, out.count, n);
     if (debug) {  // only a dump frame copied them: otherwise they are stale
       copy_out(r.readback_debug_colour, out.history, 4 * n);
       copy_out(r.readback_debug_distance, out.history_distance, n);

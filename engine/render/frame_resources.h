@@ -63,15 +63,20 @@ struct FrameResources {
   std::vector<vk::Image*> images;
   std::vector<vk::Buffer*> buffers;
   vk::Buffer extra_list;  // shared.h ExtraListHeader and its entries (a stand-in without extra samples)
-  vk::Buffer raw;         // raytrace output, vec4 a pixel: rgb colour, a first-hit distance (shared.h kRtBindingColour)
+  // The raytrace outputs, two copies: with accumulation a frame writes one
+  // and its accumulate reads the other, the previous frame's, as what the
+  // history's pixels showed (accumulate_stage.h); without it the second copy
+  // is a stand-in. Frame parity p writes copy p (Renderer::parity_, which
+  // stays 0 without accumulation).
+  std::array<vk::Buffer, 2> raw;  // vec4 a pixel: rgb colour, a first-hit distance (shared.h kRtBindingColour)
+  std::array<vk::Image, 2> target;  // rgba32f: the specular chain's target (1x1 without chains)
+  std::array<vk::Image, 2> chain;   // r32ui: the specular chain (1x1 without chains)
   HistoryImages history;
   vk::Image mask;         // r32ui, accumulate output
   vk::Image debug_colour, debug_distance, debug_position;  // reprojected history (1x1 unless debug outputs)
-  vk::Image target;       // rgba32f, raytrace output: the specular chain's target (1x1 without chains)
-  vk::Image chain;        // r32ui, raytrace output: the specular chain (1x1 without chains)
   vk::Image ldr;          // rgba8, tonemap output
   DenoiseBuffers denoise; // 1-element stand-ins without the denoise stage
-  vk::Buffer readback_raw, readback_colour, readback_ldr, readback_mask, readback_count;
+  vk::Buffer readback_raw, readback_colour, readback_ldr, readback_mask;
   vk::Buffer readback_debug_colour, readback_debug_distance, readback_debug_position;
   vk::Buffer readback_denoised, readback_guide;
 };

@@ -108,18 +108,18 @@ RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, 
 }
 
 void write_raytrace_sets(const vk::Context& ctx, RaytraceStage& st, VkDescriptorPool pool,
-                         const std::vector<VkBuffer>& frame_uniforms, const vk::Buffer& raw, const vk::Image& target,
-                         const vk::Image& chain, const vk::Buffer& guide) {
-  st.sets = vk::allocate_sets(ctx, pool, st.pipeline.set_layout, uint32_t(frame_uniforms.size()));
+                         const std::vector<VkBuffer>& frame_uniforms, const RaytraceOutputs& out) {
+  st.sets = vk::allocate_sets(ctx, pool, st.pipeline.set_layout, uint32_t(2 * frame_uniforms.size()));
   for (size_t i = 0; i < st.sets.size(); ++i) {
+    const size_t copy = i % 2;
     std::vector<vk::DescriptorWrite> writes = {
-        {gpu::kRtBindingFrame, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, frame_uniforms[i]},
+        {gpu::kRtBindingFrame, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, frame_uniforms[i / 2]},
         {gpu::kRtBindingScene, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, st.scene.block.buffer},
-        {gpu::kRtBindingColour, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, raw.buffer},
-        {gpu::kRtBindingTarget, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, target.view},
-        {gpu::kRtBindingChain, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, chain.view},
+        {gpu::kRtBindingColour, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, out.raw[copy]->buffer},
+        {gpu::kRtBindingTarget, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, out.target[copy]->view},
+        {gpu::kRtBindingChain, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, VK_NULL_HANDLE, out.chain[copy]->view},
         {gpu::kRtBindingRayCount, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, st.ray_count.buffer},
-        {gpu::kRtBindingGuide, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, guide.buffer},
+        {gpu::kRtBindingGuide, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, out.guide->buffer},
     };
     vk::write_descriptors(ctx, st.sets[i], writes);
   }
@@ -148,7 +148,8 @@ uint32_t trace_phase(uint32_t divisor, uint32_t seed, uint32_t frame) {
 }
 
 void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const RaytraceStage& st, uint32_t slot,
-                     glm::uvec2 grid, uint32_t divisor) {
+                     uint32_t copy, glm::uvec2 grid, uint32_t divisor) {
+  const VkDescriptorSet set = st.sets[slot * 2 + copy];
   if (divisor != gpu::kTraceAll && st.geometry.pipeline) {
     // The pixels not traced: their first hit, chain and guide (cheap: one ray
     // and the chain's, coherent), an invocation for the pattern's other pixels
@@ -156,7 +157,7 @@ void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const Raytrace
     // raw colour buffer and the chain's images, at other pixels.
     gpu::RaytracePass pc{0, 0, 1, 0};
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, st.geometry.pipeline);
-    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, st.geometry.layout, 0, 1, &st.sets[slot], 0, nullptr);
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, st.geometry.layout, 0, 1, &set, 0, nullptr);
     vkCmdPushConstants(cmd, st.geometry.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(pc), &pc);
     vkCmdDispatch(cmd, (grid.x + gpu::kTileX - 1) / gpu::kTileX, (grid.y + gpu::kTileY - 1) / gpu::kTileY, 1);
     vk::memory_barrier(ctx, cmd, VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT,
@@ -175,7 +176,7 @@ void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const Raytrace
     gpu::RaytracePass pc{p * st.samples_per_pass, p, row_stride, 0};
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, st.pipeline.pipeline);
     vkCmdPushConstants(cmd, st.pipeline.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(pc), &pc);
-    vk::dispatch_2d(cmd, st.pipeline, st.sets[slot], grid.x, grid.y, gpu::kTileX, gpu::kTileY);
+    vk::dispatch_2d(cmd, st.pipeline, set, grid.x, grid.y, gpu::kTileX, gpu::kTileY);
   }
 }
 

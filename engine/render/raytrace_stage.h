@@ -4,6 +4,7 @@
 
 #include <vulkan/vulkan.h>
 
+#include <array>
 #include <glm/glm.hpp>
 #include <vector>
 
@@ -39,13 +40,19 @@ bool traces_chain(const Scene& scene, const RenderSettings& s);
 // The pipeline and the scene's buffers: made before the frame's images, so
 // that the driver compiles while memory is still free.
 RaytraceStage create_raytrace_stage(const vk::Context& ctx, const Scene& scene, const RenderSettings& s);
-// The descriptor sets, once the images exist. raw: the raw colour buffer
+// The descriptor sets, once the images exist, sets[slot * 2 + copy]: each
+// writes one copy of the outputs that the accumulate stage reads in the next
+// frame as the history's (what its pixels showed). raw: the raw colour buffers
 // (shared.h kRtBindingColour); target and chain: the chain's images (1x1
 // stand-ins when traces_chain is false); guide: the denoise stage's guide
 // (kRtBindingGuide, a stand-in without it).
+struct RaytraceOutputs {
+  std::array<const vk::Buffer*, 2> raw;
+  std::array<const vk::Image*, 2> target, chain;
+  const vk::Buffer* guide;
+};
 void write_raytrace_sets(const vk::Context& ctx, RaytraceStage& st, VkDescriptorPool pool,
-                         const std::vector<VkBuffer>& frame_uniforms, const vk::Buffer& raw, const vk::Image& target,
-                         const vk::Image& chain, const vk::Buffer& guide);
+                         const std::vector<VkBuffer>& frame_uniforms, const RaytraceOutputs& out);
 // The raytrace dispatch's grid for a trace fraction of 1 / divisor (shared.h
 // kTrace*, as trace_pattern.glsl's trace_grid).
 glm::uvec2 trace_grid(uint32_t divisor, uint32_t width, uint32_t height);
@@ -56,7 +63,7 @@ uint32_t trace_phase(uint32_t divisor, uint32_t seed, uint32_t frame);
 // raw colour the previous one wrote), over the grid of the traced pixels;
 // with divisor > 1 the geometry pass first, over the others.
 void record_raytrace(const vk::Context& ctx, VkCommandBuffer cmd, const RaytraceStage& st, uint32_t slot,
-                     glm::uvec2 grid, uint32_t divisor);
+                     uint32_t copy, glm::uvec2 grid, uint32_t divisor);
 void destroy(const vk::Context& ctx, RaytraceStage& st);
 
 }  // namespace ag

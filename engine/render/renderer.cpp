@@ -145,12 +145,16 @@ void Renderer::create_size_dependent() {
 
   std::vector<VkBuffer> uniform_buffers;
   for (auto& slot : slots_) uniform_buffers.push_back(slot.uniforms.buffer);
-  write_raytrace_sets(ctx_, raytrace_, descriptor_pool_, uniform_buffers, res_.raw, res_.target, res_.chain,
-                      res_.denoise.guide);
+  write_raytrace_sets(ctx_, raytrace_, descriptor_pool_, uniform_buffers,
+                      {{&res_.raw[0], &res_.raw[1]},
+                       {&res_.target[0], &res_.target[1]},
+                       {&res_.chain[0], &res_.chain[1]},
+                       &res_.denoise.guide});
   if (plan.accumulate)
     write_accumulate_sets(ctx_, accumulate_, descriptor_pool_, uniform_buffers,
-                          {&res_.raw, &res_.history, &res_.mask, &res_.debug_colour, &res_.debug_distance,
-                           &res_.debug_position, &raytrace_.scene, &res_.target, &res_.chain, &res_.extra_list,
+                          {{&res_.raw[0], &res_.raw[1]}, &res_.history, &res_.mask, &res_.debug_colour,
+                           &res_.debug_distance, &res_.debug_position, &raytrace_.scene,
+                           {&res_.target[0], &res_.target[1]}, {&res_.chain[0], &res_.chain[1]}, &res_.extra_list,
                            &res_.denoise.guide});
   if (plan.extra)
     write_extra_sets(ctx_, extra_, descriptor_pool_, uniform_buffers, raytrace_, res_.extra_list, res_.history,
@@ -159,8 +163,8 @@ void Renderer::create_size_dependent() {
   if (settings_.tonemap) {
     // Parity p writes history[1 - p]; without accumulation the raw colour.
     const bool acc = plan.accumulate;
-    TonemapInputs inputs = {{acc ? &res_.history.colour[1] : &res_.target, acc ? &res_.history.colour[0] : &res_.target},
-                            &res_.raw, &res_.denoise.denoised};
+    TonemapInputs inputs = {{acc ? &res_.history.colour[1] : &res_.target[0], acc ? &res_.history.colour[0] : &res_.target[0]},
+                            {&res_.raw[0], &res_.raw[1]}, &res_.denoise.denoised};
     write_tonemap_sets(ctx_, tonemap_, descriptor_pool_, uniform_buffers, inputs, res_.ldr);
   }
 
@@ -248,7 +252,9 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, const FrameRecipe& 
   VkCommandBuffer cmd = slot.cmd;
   const uint32_t w = settings_.width, h = settings_.height;
   const bool acc = accumulating();
-  const uint32_t p = parity_;  // (the tonemap input index 2 is the raw colour)
+  // Parity p reads history p and writes history 1 - p; raytrace writes its
+  // outputs' copy p, and accumulate reads copy 1 - p as what the history's pixels showed.
+  const uint32_t p = parity_;
   const HistoryImages& hist = res_.history;
   const vk::Image& hist_out = hist.colour[1 - p];
   // The denoise stage's last pass writes the displayed image itself.
@@ -259,15 +265,16 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, const FrameRecipe& 
   vk::reset(ctx_, cmd, slot.timer);
   slot.recorded = {};
 
-  // Raytrace overwrites colour and distance, which the previous frame's
-  // accumulate, tonemap and copies read.
-  vk::ImageBarrier before_raytrace[] = {before_write(res_.target), before_write(res_.chain)};
+  // Raytrace overwrites its outputs' copy p, which the frame before the
+  // previous one wrote and the previous frame's accumulate read (as the
+  // history's), or, without accumulation, the previous frame read.
+  vk::ImageBarrier before_raytrace[] = {before_write(res_.target[p]), before_write(res_.chain[p])};
   vk::image_barriers(ctx_, cmd, before_raytrace, 2);
   // The raw colour and guide buffers, likewise (read by the previous frame's
   // accumulate, denoise, tonemap or copy): a memory barrier, as buffers carry no layout.
   vk::memory_barrier(ctx_, cmd, kCompute | kCopy, kRead | kWrite | kCopyRead, kCompute, kWrite);
   vk::begin_stage(ctx_, cmd, slot.timer, kStageRaytrace);
-  record_raytrace(ctx_, cmd, raytrace_, slot_index, trace_grid(trace_divisor(), w, h), trace_divisor());
+  record_raytrace(ctx_, cmd, raytrace_, slot_index, p, trace_grid(trace_divisor(), w, h), trace_divisor());
   vk::end_stage(ctx_, cmd, slot.timer, kStageRaytrace);
   slot.recorded[kStageRaytrace] = true;
   // Counting rays: this frame's atomic adds are visible to the host after its
@@ -281,20 +288,20 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, const FrameRecipe& 
   // Accumulate, or tonemap without it, reads the raw colour (and the guide) raytrace wrote.
   vk::memory_barrier(ctx_, cmd, kCompute, kWrite, kCompute, kRead);
   if (acc) {
-    // Accumulate reads this frame's colour, distance and chain and the history
-    // the previous frame's accumulate wrote; it overwrites the other history
-    // set, the mask and the debug images, which earlier frames read.
+    // Accumulate reads this frame's colour, distance and chain, the previous
+    // frame's (what the history's pixels showed) and the history the previous
+    // frame's accumulate wrote; it overwrites the other history set, the mask
+    // and the debug images, which earlier frames read.
     vk::ImageBarrier before_accumulate[] = {
-        before_read(res_.target),         before_read(res_.chain),
-        before_read(hist.colour[p]),      before_read(hist.count[p]),
-        before_read(hist.chain[p]),       before_read(hist.fast[p]),
+        before_read(res_.target[p]),      before_read(res_.chain[p]),
+        before_read(res_.target[1 - p]),  before_read(res_.chain[1 - p]),
+        before_read(hist.colour[p]),      before_read(hist.fast[p]),
         before_read(hist.features[p]),    before_write(hist_out),
-        before_write(hist.count[1 - p]),  before_write(hist.chain[1 - p]),
         before_write(hist.fast[1 - p]),   before_write(hist.features[1 - p]),
         before_write(res_.mask),          before_write(res_.debug_colour),
         before_write(res_.debug_distance), before_write(res_.debug_position),
     };
-    vk::image_barriers(ctx_, cmd, before_accumulate, 16);
+    vk::image_barriers(ctx_, cmd, before_accumulate, 14);
     if (recipe.extra) {
       // The extra-sample list starts empty: the previous frame's extra stage
       // has read it (as its dispatch's arguments and in the shader) before it
@@ -325,7 +332,7 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, const FrameRecipe& 
     }
 
     if (recipe.denoise) {
-      // Denoise reads the history colour, count and features accumulate (and
+      // Denoise reads the history (colour and count) and features accumulate (and
       // the extra stage) wrote; with feedback its first pass writes the colour
       // back. Its buffers were last read by the previous frame (ordered by the
       // barrier before raytrace), and the guide written by raytrace (the
@@ -334,11 +341,10 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, const FrameRecipe& 
       // image, which the previous frame's copy or presentation read.
       vk::ImageBarrier before_denoise[] = {
           {hist_out.image, kCompute, kWrite, kCompute, kRead | kWrite, kGeneral, kGeneral},
-          before_read(hist.count[1 - p]),
           before_read(hist.features[1 - p]),
           before_write(res_.ldr),
       };
-      vk::image_barriers(ctx_, cmd, before_denoise, fused_tonemap ? 4 : 3);
+      vk::image_barriers(ctx_, cmd, before_denoise, fused_tonemap ? 3 : 2);
       vk::begin_stage(ctx_, cmd, slot.timer, kStageDenoise);
       record_denoise(ctx_, cmd, denoise_, slot_index, p, res_.denoise, w, h);
       vk::end_stage(ctx_, cmd, slot.timer, kStageDenoise);
@@ -353,7 +359,7 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, const FrameRecipe& 
     vk::ImageBarrier before_tonemap[] = {before_write(res_.ldr), before_read(hist_out)};
     vk::image_barriers(ctx_, cmd, before_tonemap, acc ? 2 : 1);
     vk::begin_stage(ctx_, cmd, slot.timer, kStageTonemap);
-    const uint32_t input = recipe.denoise ? kTonemapDenoised : acc ? p : kTonemapRaw;
+    const uint32_t input = recipe.denoise ? kTonemapDenoised : acc ? p : kTonemapRaw + p;
     record_tonemap(cmd, tonemap_, slot_index, input, w, h);
     vk::end_stage(ctx_, cmd, slot.timer, kStageTonemap);
     slot.recorded[kStageTonemap] = true;
@@ -369,11 +375,10 @@ void Renderer::record_readback(VkCommandBuffer cmd, const FrameRecipe& recipe) {
   // the images return to GENERAL for the next frame's shaders.
   const uint32_t p = parity_;
   std::vector<std::pair<const vk::Image*, const vk::Buffer*>> copies;
-  std::vector<std::pair<const vk::Buffer*, const vk::Buffer*>> buffer_copies = {{&res_.raw, &res_.readback_raw}};
+  std::vector<std::pair<const vk::Buffer*, const vk::Buffer*>> buffer_copies = {{&res_.raw[p], &res_.readback_raw}};
   if (accumulating()) {
     copies.push_back({&res_.history.colour[1 - p], &res_.readback_colour});
     copies.push_back({&res_.mask, &res_.readback_mask});
-    copies.push_back({&res_.history.count[1 - p], &res_.readback_count});
     readback_dump_ = recipe.dump && settings_.debug_outputs;
     if (readback_dump_) {
       copies.push_back({&res_.debug_colour, &res_.readback_debug_colour});

@@ -26,7 +26,7 @@ void write_tonemap_sets(const vk::Context& ctx, TonemapStage& st, VkDescriptorPo
     // The buffer inputs' sets still bind an rgba32f image (never read there).
     const uint32_t input = uint32_t(i % kTonemapInputs);
     const vk::Image* image = in.history[input >= kTonemapRaw ? 0 : input];
-    const vk::Buffer* buffer = input == kTonemapDenoised ? in.denoised : in.raw;
+    const vk::Buffer* buffer = input == kTonemapDenoised ? in.denoised : in.raw[input >= kTonemapRaw ? input - kTonemapRaw : 0];
     vk::write_descriptors(ctx, st.sets[i],
                           {
                               {gpu::kTmBindingFrame, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, frame_uniforms[i / kTonemapInputs]},

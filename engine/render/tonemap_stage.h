@@ -17,14 +17,15 @@ struct TonemapStage {
 };
 
 // What a frame may tonemap: the accumulated colour of parity 0 and 1 (input 0
-// and 1), the raw colour (kTonemapRaw: no accumulation this frame) and the
-// denoised colour (kTonemapDenoised, a buffer like the raw colour).
-constexpr uint32_t kTonemapInputs = 4;
+// and 1), the raw colour of parity 0 and 1 (kTonemapRaw + parity: no
+// accumulation this frame) and the denoised colour (kTonemapDenoised, a
+// buffer like the raw colour).
+constexpr uint32_t kTonemapInputs = 5;
 constexpr uint32_t kTonemapRaw = 2;
-constexpr uint32_t kTonemapDenoised = 3;
+constexpr uint32_t kTonemapDenoised = 4;
 struct TonemapInputs {
   std::array<const vk::Image*, 2> history;  // rgba32f; without accumulation any rgba32f image (never read)
-  const vk::Buffer* raw;
+  std::array<const vk::Buffer*, 2> raw;     // by parity, as history
   const vk::Buffer* denoised;  // a stand-in without the denoise stage (never read)
 };
 // The pipelines first, the sets once the images exist.

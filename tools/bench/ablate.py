@@ -48,21 +48,18 @@ ABLATIONS = {
         "not taken out: lavapipe's 8 lanes as 2x4 pixel blocks instead of rows of 8 (same pixels, same bytes)"),
     "accumulate-no-history-store": (
         "accumulate.comp",
-        "imageStore(hist_out, pix, vec4(result, kChain != 0u ? tagged(target.w, chain) : target.w));",
-        "if (result.r < -1e30) imageStore(hist_out, pix, vec4(result, kChain != 0u ? tagged(target.w, chain) : target.w));",
-        "the history colour's rgba32f image store (and what only it needs)"),
+        "imageStore(hist_out, pix, vec4(result, ",
+        "if (result.r < -1e30) imageStore(hist_out, pix, vec4(result, ",
+        "the history's rgba32f image store, colour and count (and what only it needs)"),
     "denoise-no-fused-tonemap-store": (
         "denoise_atrous.comp",
         "if (kTonemap != 0u) imageStore(out_ldr, p, display_colour(illum * albedo, u.exposure));",
         "if (kTonemap != 0u && illum.r < -1e30) imageStore(out_ldr, p, display_colour(illum * albedo, u.exposure));",
         "the rgba8 store of the tonemap fused into the denoise stage's last pass (and the sRGB encoding)"),
-    "accumulate-no-count-store": (
-        "accumulate.comp", "imageStore(count_out, pix, vec4(count));",
-        "if (count < -1.0) imageStore(count_out, pix, vec4(count));",
-        "the count's r32f image store"),
-    "accumulate-no-count-load": (
-        "accumulate.comp", "h.count = imageLoad(count_in, best).r;", "h.count = 5.0 + float(best.x & 1);",
-        "the count's r32f image read at the strongest tap"),
+    "accumulate-no-history-length": (
+        "accumulate.comp", "tap_len[k] = history_length(tap_xy[k]);",
+        "tap_len[k] = 3.0 + 1e-3 * float(tap_xy[k].x);",
+        "the four taps' distances, read from the previous frame's raw colour (and target)"),
     "accumulate-one-tap": (
         "accumulate.comp", "taps[k] = imageLoad(hist_in, tap_xy[k]);",
         "taps[k] = k == 0 ? imageLoad(hist_in, tap_xy[0]) : taps[0] * (1.0 + 1e-7 * float(k));",
