@@ -353,24 +353,21 @@ void request_extra(ivec2 pix, float have, vec3 partial_colour, float partial_cou
   atomicMax(extra_header.groups_x, i / kExtraGroupSize + 1u);
 }
 
-// primary: false where the pixel is done again past the right edge (see main).
-void accumulate_pixel(ivec2 pix, bool primary) {
-  vec4 raw = raw_colour[pix.y * u.width + pix.x];
-  vec3 c = raw.rgb;
-  // With chains a pixel is reprojected by the length of the path to what it
-  // shows, which is the first-hit distance where there is no specular vertex.
-  // A negative distance marks a pixel with a chain (shared.h): only those
-  // read the target and chain images, which only they wrote this frame.
-  float t = raw.a;
-  vec4 target = vec4(0.0, 0.0, 0.0, t);
-  uint chain = 0u;
+// The pixel's own geometry from this frame's raytrace output, and its history
+// (h.valid: one of some frames was found). raw_distance: the raw colour's
+// alpha. With chains a pixel is reprojected by the length of the path to what
+// it shows (target.w), which is the first-hit distance t where there is no
+// specular vertex. A negative distance marks a pixel with a chain (shared.h):
+// only those read the target and chain images, which only they wrote.
+History fetch_history(ivec2 pix, float raw_distance, out float t, out vec4 target, out uint chain, inout uint mask) {
+  t = raw_distance;
+  target = vec4(0.0, 0.0, 0.0, t);
+  chain = 0u;
   if (kChain != 0u && t < 0.0) {
     t = -t;
     target = imageLoad(in_target, pix);
     chain = imageLoad(in_chain, pix).r;
   }
-  uint mask = 0u;
-
   History h = History(vec3(0.0), 0.0, 0.0, false, vec4(-1.0), vec4(0.0), 0.0, vec4(0.0));
   if (u.history_valid == 0u) {
     mask |= kMaskReset;
@@ -379,6 +376,35 @@ void accumulate_pixel(ivec2 pix, bool primary) {
   }
   // A history of no frames (a pixel whose only sample was not finite) is none.
   h.valid = h.valid && h.count > 0.0;
+  return h;
+}
+
+// What a pixel's accumulate leaves: its new history (colour and count, one
+// store; the short history and the features where they are kept), the mask on
+// read-back frames, and on dumped frames the history as it was fetched (its
+// frames shown_count; its distance where fetched).
+void store_pixel(ivec2 pix, vec3 result, float count, vec4 fast, vec4 features, uint mask, History h,
+                 float shown_count, bool fetched) {
+  if (fast_history()) imageStore(fast_out, pix, fast);
+  if (kDenoise != 0u) imageStore(features_out, pix, features);
+  imageStore(hist_out, pix, vec4(result, count));
+  if (kWriteMask != 0u) imageStore(mask_out, pix, uvec4(mask | (h.valid ? kMaskAccepted : 0u)));
+  if (kDebug != 0u) {
+    imageStore(debug_colour, pix, vec4(h.colour, shown_count));
+    imageStore(debug_dist, pix, vec4(fetched ? h.distance : 0.0));
+    imageStore(debug_pos, pix, h.where);
+  }
+}
+
+// primary: false where the pixel is done again past the right edge (see main).
+void accumulate_pixel(ivec2 pix, bool primary) {
+  vec4 raw = raw_colour[pix.y * u.width + pix.x];
+  vec3 c = raw.rgb;
+  float t;
+  vec4 target;
+  uint chain;
+  uint mask = 0u;
+  History h = fetch_history(pix, raw.a, t, target, chain, mask);
   float n = h.valid ? h.count : 0.0;
   // Fixed alpha (the paper's blend), or auto: the exact running mean 1/(n+1)
   // while the camera is still, never below alpha_floor while it moves.
@@ -458,17 +484,8 @@ void accumulate_pixel(ivec2 pix, bool primary) {
     result = c;
     count = 1.0;
   }
-  if (fast_history()) imageStore(fast_out, pix, fast);
-  if (kDenoise != 0u) imageStore(features_out, pix, features);
-  imageStore(hist_out, pix, vec4(result, count));
-  if (kWriteMask != 0u) imageStore(mask_out, pix, uvec4(mask | (h.valid ? kMaskAccepted : 0u)));
-  if (kDebug != 0u) {
-    // A partial footprint's history, to be tested by extra.comp, shows as fetched.
-    bool fetched = h.valid || partial_count > 0.0;
-    imageStore(debug_colour, pix, vec4(h.colour, h.valid ? n : partial_count));
-    imageStore(debug_dist, pix, vec4(fetched ? h.distance : 0.0));
-    imageStore(debug_pos, pix, h.where);
-  }
+  // A partial footprint's history, to be tested by extra.comp, shows as fetched.
+  store_pixel(pix, result, count, fast, features, mask, h, h.valid ? n : partial_count, h.valid || partial_count > 0.0);
 }
 
 // With a trace fraction below 1 (trace_pattern.glsl) a pixel not traced this
@@ -546,22 +563,11 @@ vec3 spatial_estimate(ivec2 pix, float t, vec4 target, uint chain, out bool foun
 }
 
 void accumulate_untraced(ivec2 pix, bool primary) {
-  float t = raw_colour[pix.y * u.width + pix.x].a;
-  vec4 target = vec4(0.0, 0.0, 0.0, t);
-  uint chain = 0u;
-  if (kChain != 0u && t < 0.0) {
-    t = -t;
-    target = imageLoad(in_target, pix);
-    chain = imageLoad(in_chain, pix).r;
-  }
+  float t;
+  vec4 target;
+  uint chain;
   uint mask = kMaskUntraced;
-  History h = History(vec3(0.0), 0.0, 0.0, false, vec4(-1.0), vec4(0.0), 0.0, vec4(0.0));
-  if (u.history_valid == 0u) {
-    mask |= kMaskReset;
-  } else {
-    h = kMode == kAccumPlain ? same_pixel(pix) : reproject(pix, t, target, chain, mask);
-  }
-  h.valid = h.valid && h.count > 0.0;
+  History h = fetch_history(pix, raw_colour[pix.y * u.width + pix.x].a, t, target, chain, mask);
 
   vec3 result;
   float frames;
@@ -589,15 +595,7 @@ void accumulate_untraced(ivec2 pix, bool primary) {
   if (kExtra != 0u && kMode == kAccumReproject && u.extra.x > 0u && primary && !h.valid)
     request_extra(pix, frames, vec3(0.0), 0.0);
 
-  if (fast_history()) imageStore(fast_out, pix, fast);
-  if (kDenoise != 0u) imageStore(features_out, pix, features);
-  imageStore(hist_out, pix, vec4(result, frames));
-  if (kWriteMask != 0u) imageStore(mask_out, pix, uvec4(mask | (h.valid ? kMaskAccepted : 0u)));
-  if (kDebug != 0u) {
-    imageStore(debug_colour, pix, vec4(h.colour, h.valid ? h.count : 0.0));
-    imageStore(debug_dist, pix, vec4(h.valid ? h.distance : 0.0));
-    imageStore(debug_pos, pix, h.where);
-  }
+  store_pixel(pix, result, frames, fast, features, mask, h, h.valid ? h.count : 0.0, h.valid);
 }
 
 void main() {

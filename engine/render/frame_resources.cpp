@@ -91,7 +91,6 @@ void create_frame_resources(const vk::Context& ctx, FrameResources& r, uint32_t 
   const VkDeviceSize n = VkDeviceSize(w) * h, dn_n = dn ? n : 1;
   std::vector<BufferPlan> buffers = {
       {&r.raw[0], "the raw colour", n * 16, storage | src, false},
-      {&r.raw[1], "the second raw colour", (acc ? n : 1) * 16, storage | src, false},
       // The extra-sample list: its header, then an entry for every pixel at most
       // (a 1-entry stand-in without extra samples).
       {&r.extra_list, "the extra-sample list",
@@ -105,6 +104,7 @@ void create_frame_resources(const vk::Context& ctx, FrameResources& r, uint32_t 
       {&r.denoise.denoised, "the denoised colour", dn_n * 16, addressed | src, false},
       {&r.readback_raw, "the raw colour's read-back", n * 16, dst, true}};
   if (acc) {
+    buffers.push_back({&r.raw[1], "the second raw colour", n * 16, storage | src, false});
     buffers.push_back({&r.readback_colour, "the colour's read-back", n * 16, dst, true});
     buffers.push_back({&r.readback_mask, "the mask's read-back", n * 4, dst, true});
   }

@@ -65,9 +65,9 @@ struct FrameResources {
   vk::Buffer extra_list;  // shared.h ExtraListHeader and its entries (a stand-in without extra samples)
   // The raytrace outputs, two copies: with accumulation a frame writes one
   // and its accumulate reads the other, the previous frame's, as what the
-  // history's pixels showed (accumulate_stage.h); without it the second copy
-  // is a stand-in. Frame parity p writes copy p (Renderer::parity_, which
-  // stays 0 without accumulation).
+  // history's pixels showed (accumulate_stage.h); without it there is only
+  // copy 0. Frame parity p writes copy p (Renderer::parity_, which stays 0
+  // without accumulation).
   std::array<vk::Buffer, 2> raw;  // vec4 a pixel: rgb colour, a first-hit distance (shared.h kRtBindingColour)
   std::array<vk::Image, 2> target;  // rgba32f: the specular chain's target (1x1 without chains)
   std::array<vk::Image, 2> chain;   // r32ui: the specular chain (1x1 without chains)

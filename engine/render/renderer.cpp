@@ -145,10 +145,13 @@ void Renderer::create_size_dependent() {
 
   std::vector<VkBuffer> uniform_buffers;
   for (auto& slot : slots_) uniform_buffers.push_back(slot.uniforms.buffer);
+  // Without accumulation there is one copy of the raytrace outputs (parity
+  // stays 0): the sets of copy 1, never bound, name copy 0.
+  const int second = plan.accumulate ? 1 : 0;
   write_raytrace_sets(ctx_, raytrace_, descriptor_pool_, uniform_buffers,
-                      {{&res_.raw[0], &res_.raw[1]},
-                       {&res_.target[0], &res_.target[1]},
-                       {&res_.chain[0], &res_.chain[1]},
+                      {{&res_.raw[0], &res_.raw[second]},
+                       {&res_.target[0], &res_.target[second]},
+                       {&res_.chain[0], &res_.chain[second]},
                        &res_.denoise.guide});
   if (plan.accumulate)
     write_accumulate_sets(ctx_, accumulate_, descriptor_pool_, uniform_buffers,
@@ -164,7 +167,7 @@ void Renderer::create_size_dependent() {
     // Parity p writes history[1 - p]; without accumulation the raw colour.
     const bool acc = plan.accumulate;
     TonemapInputs inputs = {{acc ? &res_.history.colour[1] : &res_.target[0], acc ? &res_.history.colour[0] : &res_.target[0]},
-                            {&res_.raw[0], &res_.raw[1]}, &res_.denoise.denoised};
+                            {&res_.raw[0], &res_.raw[second]}, &res_.denoise.denoised};
     write_tonemap_sets(ctx_, tonemap_, descriptor_pool_, uniform_buffers, inputs, res_.ldr);
   }
 
