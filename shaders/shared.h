@@ -405,16 +405,24 @@ struct TriangleShading {
   uvec4 normals;  // xyz the corners' normals (octahedral, packSnorm2x16), w 0
 };
 
-// A node of the 4-wide BVH: its four children's boxes, one child a component
-// (so a ray tests the four in vector operations), and the children as the
-// traversal carries them, first << 4 | count: count 0 an interior node, first
-// its index; else a leaf of count spheres from first (first stays below 2^28:
-// at most 2^25 spheres and fewer nodes). A slot with no child has the box
-// lo = hi = +inf, which no ray enters (the slab test of an empty box with
-// lo = +inf, hi = -inf would read as all of space). Node 0 is the root.
+// A node of the 4-wide BVH: its four children's boxes, one child a byte of
+// each word (so a ray tests the four in vector operations), and the children
+// as the traversal carries them, first << 4 | count: count 0 an interior node,
+// first its index; else a leaf of count primitives from first (first stays
+// below 2^28: at most 2^25 primitives and fewer nodes). A slot with no child
+// has child 0 (the root, no node's child), and no ray enters it. Node 0 is the
+// root.
+// The boxes are compressed (Ylitie, Karras and Laine, "Efficient incoherent
+// ray traversal on GPUs through compressed wide BVHs", 2017): coordinate c of
+// a child's corner is origin_c + q * 2^(e_c - 127), q the corner's byte, e_c
+// byte c of origin.w, rounded outward when built so that the box as decoded
+// contains the child's (engine/scene/bvh.cpp; q * 2^e is exact, so the decode
+// rounds once, alike on the CPU and the device). 14 words a node, where float
+// boxes took 28: on llvmpipe every word of a node a ray reads is a gather.
 struct BvhNode {
-  vec4 lo_x, lo_y, lo_z;  // the children's boxes' minimum corners
-  vec4 hi_x, hi_y, hi_z;  // and maximum corners
+  uvec4 origin;  // xyz: the float bits of the node's box's minimum corner; w: the exponents e_x | e_y << 8 | e_z << 16
+  uvec4 q_xy;    // the children's bytes (child i in bits 8i..8i+7): x lo_x, y hi_x, z lo_y, w hi_y
+  uvec4 q_z;     // x lo_z, y hi_z; zw 0
   uvec4 child;
 };
 
@@ -491,7 +499,7 @@ static_assert(sizeof(RaytracePass) == 16);
 static_assert(sizeof(ExtraListHeader) == 32);
 static_assert(sizeof(DenoisePass) == 80);
 static_assert(sizeof(Sphere) == 32);
-static_assert(sizeof(BvhNode) == 112);
+static_assert(sizeof(BvhNode) == 64);
 static_assert(sizeof(SceneAddresses) == 64);
 static_assert(sizeof(Emitter) == 48);
 static_assert(sizeof(Triangle) == 48);

@@ -45,18 +45,25 @@ struct Hit {
 vec4 min_sel(vec4 a, vec4 b) { return mix(a, b, lessThan(b, a)); }
 vec4 max_sel(vec4 a, vec4 b) { return mix(a, b, lessThan(a, b)); }
 
+// A word of a node's children's bytes (shared.h BvhNode), one child a component.
+vec4 child_bytes(uint w) { return vec4(uvec4(w, w >> 8u, w >> 16u, w >> 24u) & 0xffu); }
+
 // The entry distances of the ray into a node's four child boxes (slabs), one
-// a component, kInfinity where it misses or enters past t_max.
+// a component, kInfinity where it misses or enters past t_max or the slot is
+// empty. The boxes decoded as engine/scene/bvh.cpp's child_box does.
 vec4 intersect_boxes(BvhNode n, vec3 o, vec3 inv_d, float t_max) {
-  vec4 tx0 = (n.lo_x - o.x) * inv_d.x, tx1 = (n.hi_x - o.x) * inv_d.x;
-  vec4 ty0 = (n.lo_y - o.y) * inv_d.y, ty1 = (n.hi_y - o.y) * inv_d.y;
-  vec4 tz0 = (n.lo_z - o.z) * inv_d.z, tz1 = (n.hi_z - o.z) * inv_d.z;
+  vec3 p = uintBitsToFloat(n.origin.xyz);
+  vec3 s = uintBitsToFloat(((uvec3(n.origin.w) >> uvec3(0u, 8u, 16u)) & 0xffu) << 23u);  // 2^(e - 127)
+  vec4 tx0 = (p.x + child_bytes(n.q_xy.x) * s.x - o.x) * inv_d.x, tx1 = (p.x + child_bytes(n.q_xy.y) * s.x - o.x) * inv_d.x;
+  vec4 ty0 = (p.y + child_bytes(n.q_xy.z) * s.y - o.y) * inv_d.y, ty1 = (p.y + child_bytes(n.q_xy.w) * s.y - o.y) * inv_d.y;
+  vec4 tz0 = (p.z + child_bytes(n.q_z.x) * s.z - o.z) * inv_d.z, tz1 = (p.z + child_bytes(n.q_z.y) * s.z - o.z) * inv_d.z;
   vec4 enter = max_sel(max_sel(min_sel(tx0, tx1), min_sel(ty0, ty1)), max_sel(min_sel(tz0, tz1), vec4(0.0)));
   // Widened by 1 + 2 gamma(3) (pbrt's bound on the slabs' rounding): a ray
   // through a box's corner, where a mesh vertex is, must not miss the box.
   vec4 exit = min_sel(min_sel(max_sel(tx0, tx1), max_sel(ty0, ty1)), min_sel(max_sel(tz0, tz1), vec4(t_max))) *
               1.0000004;
-  return mix(vec4(kInfinity), enter, lessThanEqual(enter, exit));
+  vec4 t = mix(vec4(kInfinity), enter, lessThanEqual(enter, exit));
+  return mix(t, vec4(kInfinity), equal(n.child, uvec4(0u)));
 }
 
 // Orders children a and b of a node by entry distance (a step of a sorting network).

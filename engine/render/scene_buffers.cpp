@@ -93,17 +93,12 @@ glm::uvec4 address_pair(const vk::Buffer& x, const vk::Buffer& y) {
   return glm::uvec4(uint32_t(x.address), uint32_t(x.address >> 32), uint32_t(y.address), uint32_t(y.address >> 32));
 }
 
-// The box around a BVH's root: the union of its children's boxes (an empty
-// slot's box, lo = hi = +inf, left out).
+// The box around a BVH's root: the union of its primitives' boxes, exact (the
+// nodes' compressed boxes only contain theirs); lo = +inf, hi = -inf without any.
 void tree_bounds(const Bvh& bvh, glm::vec4& lo, glm::vec4& hi) {
-  lo = glm::vec4(std::numeric_limits<float>::infinity());
-  hi = glm::vec4(-std::numeric_limits<float>::infinity());
-  const gpu::BvhNode& root = bvh.nodes[0];
-  for (int i = 0; i < 4; ++i) {
-    if (std::isinf(root.lo_x[i]) && root.lo_x[i] > 0) continue;
-    lo = glm::min(lo, glm::vec4(root.lo_x[i], root.lo_y[i], root.lo_z[i], 0.0f));
-    hi = glm::max(hi, glm::vec4(root.hi_x[i], root.hi_y[i], root.hi_z[i], 0.0f));
-  }
+  const float inf = std::numeric_limits<float>::infinity();
+  lo = bvh.order.empty() ? glm::vec4(inf) : glm::vec4(bvh.lo, 0.0f);
+  hi = bvh.order.empty() ? glm::vec4(-inf) : glm::vec4(bvh.hi, 0.0f);
 }
 
 // A large scene's array, which the shaders read through its device address.

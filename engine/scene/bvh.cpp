@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -141,22 +142,23 @@ struct Builder {
 // first (the largest box among equals), until it has four: so every interior
 // child of a wide node is at least two binary levels below it, and the wide
 // tree at most half as deep (shared.h kBvhStackSize).
+// A wide node before its boxes are compressed (compress_node).
+struct WideNode {
+  std::array<Box, 4> box;
+  std::array<uint32_t, 4> child{};  // shared.h BvhNode; 0: no child
+};
+
 struct Collapser {
   const std::vector<BinNode>& bin;
-  std::vector<gpu::BvhNode>& wide;
+  std::vector<WideNode>& wide;
   uint32_t max_depth = 0;
 
-  static void set_slot(gpu::BvhNode& w, int i, const Box& b, uint32_t ref) {
-    w.lo_x[i] = b.lo.x, w.lo_y[i] = b.lo.y, w.lo_z[i] = b.lo.z;
-    w.hi_x[i] = b.hi.x, w.hi_y[i] = b.hi.y, w.hi_z[i] = b.hi.z;
+  static void set_slot(WideNode& w, int i, const Box& b, uint32_t ref) {
+    w.box[i] = b;
     w.child[i] = ref;
   }
-  // A slot with no child: a box no ray enters (shared.h BvhNode).
-  static void set_empty(gpu::BvhNode& w, int i) {
-    Box none;
-    none.lo = none.hi = glm::vec3(std::numeric_limits<float>::infinity());
-    set_slot(w, i, none, 0);
-  }
+  // A slot with no child (shared.h BvhNode).
+  static void set_empty(WideNode& w, int i) { set_slot(w, i, Box{}, 0); }
 
   // Fills wide[w] with the children of binary interior node b (or with b itself, a leaf root).
   void collapse(uint32_t w, uint32_t b, uint32_t depth) {
@@ -199,6 +201,60 @@ struct Collapser {
   }
 };
 
+// Corner coordinate q of a node's grid: origin + q * scale, as the shader
+// decodes it (q * scale is exact: q has 8 bits, scale is a power of two).
+float grid_coordinate(float origin, uint32_t q, float scale) { return origin + float(q) * scale; }
+
+// The byte of the grid's corner at or below v (down) or at or above it (up),
+// checked in the decode's own arithmetic.
+uint32_t quantize(float v, float origin, float scale, bool up) {
+  const double x = (double(v) - double(origin)) / double(scale);
+  int q = std::clamp(int(up ? std::ceil(x) : std::floor(x)), 0, 255);
+  if (up)
+    while (q < 255 && grid_coordinate(origin, uint32_t(q), scale) < v) ++q;
+  else
+    while (q > 0 && grid_coordinate(origin, uint32_t(q), scale) > v) --q;
+  const float c = grid_coordinate(origin, uint32_t(q), scale);
+  if (up ? !(c >= v) : !(c <= v)) throw std::logic_error("build_bvh: a box does not fit its node's grid");
+  return uint32_t(q);
+}
+
+// A wide node with its children's boxes on an 8-bit grid over the node's box,
+// each corner rounded outward (shared.h BvhNode): a grid step of a power of
+// two, at least 1/254 of the box's extent, so that the upper corner's rounding
+// up stays within 255 steps.
+gpu::BvhNode compress_node(const WideNode& w) {
+  Box all;
+  for (int i = 0; i < 4; ++i)
+    if (w.child[i] != 0) all.grow(w.box[i]);
+  const glm::vec3 origin = w.child[0] || w.child[1] || w.child[2] || w.child[3] ? all.lo : glm::vec3(0.0f);
+  gpu::BvhNode n{};
+  glm::vec3 scale;
+  uint32_t exponents = 0;
+  for (int a = 0; a < 3; ++a) {
+    const double extent = all.hi[a] > all.lo[a] ? double(all.hi[a]) - double(origin[a]) : 0.0;
+    int e = extent > 0.0 ? int(std::ceil(std::log2(extent / 254.0))) : -126;
+    while (std::ldexp(254.0, e) < extent) ++e;  // log2's rounding
+    e = std::clamp(e, -126, 127);
+    scale[a] = std::ldexp(1.0f, e);
+    exponents |= uint32_t(e + 127) << (8 * a);
+  }
+  n.origin = glm::uvec4(std::bit_cast<uint32_t>(origin.x), std::bit_cast<uint32_t>(origin.y),
+                        std::bit_cast<uint32_t>(origin.z), exponents);
+  uint32_t bytes[6] = {};  // lo_x, hi_x, lo_y, hi_y, lo_z, hi_z
+  for (int i = 0; i < 4; ++i) {
+    if (w.child[i] == 0) continue;
+    for (int a = 0; a < 3; ++a) {
+      bytes[2 * a] |= quantize(w.box[i].lo[a], origin[a], scale[a], false) << (8 * i);
+      bytes[2 * a + 1] |= quantize(w.box[i].hi[a], origin[a], scale[a], true) << (8 * i);
+    }
+  }
+  n.q_xy = glm::uvec4(bytes[0], bytes[1], bytes[2], bytes[3]);
+  n.q_z = glm::uvec4(bytes[4], bytes[5], 0u, 0u);
+  n.child = glm::uvec4(w.child[0], w.child[1], w.child[2], w.child[3]);
+  return n;
+}
+
 // The shader's intersect_sphere (intersect.glsl), in the same stable form.
 float intersect_sphere(glm::vec3 o, glm::vec3 d, glm::vec3 c, float r, float t_min, float t_max) {
   glm::vec3 f = o - c;
@@ -221,7 +277,9 @@ constexpr float kBoxExitSlack = 1.0000004f;  // trace.glsl intersect_boxes
 // The shader's box test (trace.glsl intersect_boxes): the entry distance into
 // child slot i's box, or infinity.
 float intersect_box(const gpu::BvhNode& n, int i, glm::vec3 o, glm::vec3 inv_d, float t_max) {
-  glm::vec3 lo(n.lo_x[i], n.lo_y[i], n.lo_z[i]), hi(n.hi_x[i], n.hi_y[i], n.hi_z[i]);
+  if (n.child[i] == 0) return std::numeric_limits<float>::infinity();
+  glm::vec3 lo, hi;
+  child_box(n, i, lo, hi);
   glm::vec3 t0 = (lo - o) * inv_d, t1 = (hi - o) * inv_d;
   glm::vec3 tn = glm::min(t0, t1), tf = glm::max(t0, t1);
   float enter = std::max(std::max(tn.x, tn.y), std::max(tn.z, 0.0f));
@@ -239,10 +297,9 @@ Bvh build_over(const std::vector<Box>& boxes, const std::vector<glm::vec3>& cent
   const size_t n = boxes.size();
   bvh.order.resize(n);
   for (uint32_t i = 0; i < bvh.order.size(); ++i) bvh.order[i] = i;
-  bvh.nodes.resize(1);
   if (n == 0) {
     // No primitive (a scene of planes with --scene-layout bvh): a root with no child.
-    for (int i = 0; i < 4; ++i) Collapser::set_empty(bvh.nodes[0], i);
+    bvh.nodes = {compress_node(WideNode{})};
     bvh.depth = bvh.binary_depth = 1;
     return bvh;
   }
@@ -251,9 +308,13 @@ Bvh build_over(const std::vector<Box>& boxes, const std::vector<glm::vec3>& cent
   bin.resize(1);
   Builder b{boxes, centroids, bvh.order, bin, leaf_size, traversal_cost};
   b.build(0, 0, uint32_t(n), 1);
-  Collapser c{bin, bvh.nodes};
+  std::vector<WideNode> wide(1);
+  Collapser c{bin, wide};
   c.collapse(0, 0, 1);
-  bvh.nodes.shrink_to_fit();  // grown by doubling: up to twice what the upload needs
+  bvh.nodes.resize(wide.size());
+  for (size_t i = 0; i < wide.size(); ++i) bvh.nodes[i] = compress_node(wide[i]);
+  bvh.lo = bin[0].box.lo;
+  bvh.hi = bin[0].box.hi;
   bvh.depth = c.max_depth;
   bvh.binary_depth = b.max_depth;
   if (bvh.depth > gpu::kBvhWideDepth) throw std::logic_error("build_bvh: the wide tree is deeper than the stack allows");
@@ -295,6 +356,17 @@ template <typename Leaf>
 bool any_bvh(const Bvh& bvh, glm::vec3 o, glm::vec3 d, float t_max, Leaf leaf);
 
 }  // namespace
+
+void child_box(const gpu::BvhNode& n, int i, glm::vec3& lo, glm::vec3& hi) {
+  const glm::vec3 origin(std::bit_cast<float>(n.origin.x), std::bit_cast<float>(n.origin.y),
+                         std::bit_cast<float>(n.origin.z));
+  const uint32_t lo_bytes[3] = {n.q_xy.x, n.q_xy.z, n.q_z.x}, hi_bytes[3] = {n.q_xy.y, n.q_xy.w, n.q_z.y};
+  for (int a = 0; a < 3; ++a) {
+    const float scale = std::bit_cast<float>(((n.origin.w >> (8 * a)) & 0xffu) << 23);
+    lo[a] = grid_coordinate(origin[a], (lo_bytes[a] >> (8 * i)) & 0xffu, scale);
+    hi[a] = grid_coordinate(origin[a], (hi_bytes[a] >> (8 * i)) & 0xffu, scale);
+  }
+}
 
 Bvh build_bvh(const std::vector<SphereObject>& spheres) {
   std::vector<Box> boxes(spheres.size());

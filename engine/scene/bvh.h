@@ -5,8 +5,8 @@
 //
 // Binned SAH builds a binary tree, which is collapsed into a 4-wide one, the
 // layout the shader's traversal reads (shared.h BvhNode: a node holds its
-// four children's boxes). The spheres are reordered so that every leaf's
-// spheres are contiguous.
+// four children's boxes, compressed to a byte a coordinate). The spheres are
+// reordered so that every leaf's spheres are contiguous.
 #pragma once
 
 #include <cstdint>
@@ -20,6 +20,7 @@ namespace ag {
 struct Bvh {
   std::vector<gpu::BvhNode> nodes;  // nodes[0] is the root
   std::vector<uint32_t> order;      // the primitive at leaf slot k is spheres[order[k]] (triangles[order[k]])
+  glm::vec3 lo{0.0f}, hi{0.0f};     // the root's box: the union of the primitives' boxes (0 without any)
   uint32_t depth = 0;               // the longest root-to-leaf path, in wide nodes
   uint32_t binary_depth = 0;        // of the binary tree it was collapsed from, in its nodes
   double build_ms = 0;
@@ -31,6 +32,11 @@ struct Bvh {
 Bvh build_bvh(const std::vector<SphereObject>& spheres);
 // The same over triangles, by their boxes (centroid: the box's centre).
 Bvh build_bvh(const std::vector<Triangle>& triangles);
+
+// Child slot i's box of a node as the shader decodes it (trace.glsl
+// intersect_boxes); it contains the child's own box. Meaningless for an empty
+// slot (child 0).
+void child_box(const gpu::BvhNode& n, int i, glm::vec3& lo, glm::vec3& hi);
 
 // Brute force and BVH closest hits on the CPU, for the tests (and nothing
 // else): the index into spheres of the nearest hit along the ray in (t_min,

@@ -57,9 +57,7 @@ void check_scene(const Scene& s) {
 void check_bvh(const Bvh& bvh, size_t spheres, uint32_t leaf_size = gpu::kBvhLeafSize) {
   AG_FUZZ_CHECK(!bvh.nodes.empty());
   AG_FUZZ_CHECK(bvh.order.size() == spheres);
-  auto empty_slot = [&](const gpu::BvhNode& n, int i) {
-    return std::isinf(n.lo_x[i]) && n.lo_x[i] > 0 && n.hi_x[i] > 0;
-  };
+  auto empty_slot = [&](const gpu::BvhNode& n, int i) { return n.child[i] == 0; };
   if (spheres == 0) {  // one root with no child: boxes no ray enters
     AG_FUZZ_CHECK(bvh.nodes.size() == 1 && bvh.depth == 1);
     for (int i = 0; i < 4; ++i) AG_FUZZ_CHECK(empty_slot(bvh.nodes[0], i));
