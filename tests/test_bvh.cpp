@@ -106,6 +106,78 @@ TEST(Bvh, DegenerateScenesStayWithinTheStack) {
             0);
 }
 
+// The compressed nodes (shared.h BvhNode): every child slot's box as the
+// shader decodes it contains every primitive box below it, on scenes whose
+// coordinates and sizes span many orders of magnitude, far from the origin and
+// flat in one axis (a zero extent); and an empty slot is child 0.
+glm::vec3 lo_of(const SphereObject& s) { return s.center - glm::vec3(s.radius); }
+glm::vec3 hi_of(const SphereObject& s) { return s.center + glm::vec3(s.radius); }
+size_t check_contained(const Bvh& bvh, const std::vector<SphereObject>& spheres, uint32_t node, int& failures) {
+  size_t leaves = 0;
+  const gpu::BvhNode& n = bvh.nodes[node];
+  for (int i = 0; i < 4; ++i) {
+    const uint32_t ref = n.child[i];
+    if (ref == 0) continue;
+    glm::vec3 lo, hi;
+    child_box(n, i, lo, hi);
+    // The primitives below the slot.
+    std::vector<uint32_t> todo = {ref};
+    while (!todo.empty()) {
+      const uint32_t r = todo.back();
+      todo.pop_back();
+      const uint32_t first = r >> 4, count = r & 15u;
+      if (count == 0) {
+        for (uint32_t c : {0, 1, 2, 3})
+          if (bvh.nodes[first].child[c] != 0) todo.push_back(bvh.nodes[first].child[c]);
+        continue;
+      }
+      for (uint32_t k = first; k < first + count; ++k) {
+        const SphereObject& s = spheres[bvh.order[k]];
+        if (glm::any(glm::lessThan(lo_of(s), lo)) || glm::any(glm::greaterThan(hi_of(s), hi))) {
+          if (++failures <= 5)
+            ADD_FAILURE() << "node " << node << " slot " << i << ": sphere " << bvh.order[k] << " outside its box";
+        }
+      }
+    }
+    if ((ref & 15u) == 0) leaves += check_contained(bvh, spheres, ref >> 4, failures);
+    else leaves += ref & 15u;
+  }
+  return leaves;
+}
+
+TEST(Bvh, CompressedBoxesContainTheirChildren) {
+  std::mt19937 rng(23);
+  std::vector<std::pair<const char*, std::vector<SphereObject>>> scenes;
+  scenes.push_back({"uniform", random_spheres(rng, 3000, 10.0f, 0.05f, 0.5f)});
+  // Sizes from 1e-6 to 1e4 in one scene, and a cloud of tiny spheres far from the origin.
+  auto mixed = random_spheres(rng, 2000, 1000.0f, 1e-6f, 1e4f);
+  for (auto& sp : mixed) sp.radius = std::pow(10.0f, std::uniform_real_distribution<float>(-6.0f, 4.0f)(rng));
+  scenes.push_back({"radii 1e-6 to 1e4", mixed});
+  auto far = random_spheres(rng, 2000, 1.0f, 1e-4f, 1e-3f);
+  for (auto& sp : far) sp.center += glm::vec3(3e7f, -2e7f, 1e6f);
+  scenes.push_back({"far from the origin", far});
+  // A flat layer: every centre at y = 2 with one radius, so the y extent of a node is one sphere's.
+  auto flat = random_spheres(rng, 2000, 50.0f, 0.25f, 0.25f);
+  for (auto& sp : flat) sp.center.y = 2.0f;
+  scenes.push_back({"a flat layer", flat});
+  scenes.push_back({"huge and tiny", {{glm::vec3(0), 1e30f, 0}, {glm::vec3(1e-20f), 1e-30f, 0}, {glm::vec3(-5), 1.0f, 0}}});
+  for (auto& [what, spheres] : scenes) {
+    Bvh bvh = build_bvh(spheres);
+    int failures = 0;
+    EXPECT_EQ(check_contained(bvh, spheres, 0, failures), spheres.size()) << what << ": every sphere in one leaf";
+    EXPECT_EQ(failures, 0) << what;
+    // The tree's exact bounds, and hits as brute force's where rays can be aimed (not the 1e30 sphere).
+    glm::vec3 lo(INFINITY), hi(-INFINITY);
+    for (const auto& sp : spheres) lo = glm::min(lo, lo_of(sp)), hi = glm::max(hi, hi_of(sp));
+    EXPECT_EQ(bvh.lo, lo) << what;
+    EXPECT_EQ(bvh.hi, hi) << what;
+  }
+  expect_same_hits(scenes[1].second, rng, 20000, 1200.0f, "radii 1e-6 to 1e4");
+  expect_same_hits(scenes[3].second, rng, 20000, 60.0f, "a flat layer");
+  Bvh none = build_bvh(std::vector<SphereObject>{});
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(none.nodes[0].child[i], 0u) << "no primitive: every slot empty";
+}
+
 // A scene of n spheres in the JSON format, with a light and a ground plane.
 std::string sphere_field_json(size_t n, uint32_t seed, size_t materials, size_t lights) {
   std::mt19937 rng(seed);
