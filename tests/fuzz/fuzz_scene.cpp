@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <vector>
 
@@ -51,10 +52,41 @@ void check_scene(const Scene& s) {
   AG_FUZZ_CHECK(fuzz::finite(b.top_left) && fuzz::finite(b.horizontal) && fuzz::finite(b.vertical));
 }
 
+// A primitive's box by its index in the scene (a sphere's or a triangle's corners).
+using PrimitiveBox = std::function<void(uint32_t, glm::vec3&, glm::vec3&)>;
+
+// The box of the primitives below ref (a node's child slot), after checking
+// that every slot below it holds its primitives within its compressed box as
+// the shader decodes it (shared.h BvhNode); for the root, ref 0.
+void subtree_box(const Bvh& bvh, uint32_t ref, bool root, const PrimitiveBox& prim, glm::vec3& lo, glm::vec3& hi) {
+  lo = glm::vec3(std::numeric_limits<float>::infinity());
+  hi = -lo;
+  const uint32_t first = ref >> 4, count = ref & 15u;
+  if (!root && count > 0) {
+    for (uint32_t k = first; k < first + count; ++k) {
+      glm::vec3 a, b;
+      prim(bvh.order[k], a, b);
+      lo = glm::min(lo, a);
+      hi = glm::max(hi, b);
+    }
+    return;
+  }
+  const gpu::BvhNode& n = bvh.nodes[first];
+  for (int i = 0; i < 4; ++i) {
+    if (n.child[i] == 0) continue;
+    glm::vec3 a, b, box_lo, box_hi;
+    subtree_box(bvh, n.child[i], false, prim, a, b);
+    child_box(n, i, box_lo, box_hi);
+    AG_FUZZ_CHECK(glm::all(glm::lessThanEqual(box_lo, a)) && glm::all(glm::greaterThanEqual(box_hi, b)));
+    lo = glm::min(lo, a);
+    hi = glm::max(hi, b);
+  }
+}
+
 // The hierarchy the shader walks: every sphere in exactly one leaf, every
 // node reached once, children inside the node array, never deeper than the
-// traversal's stack allows.
-void check_bvh(const Bvh& bvh, size_t spheres, uint32_t leaf_size = gpu::kBvhLeafSize) {
+// traversal's stack allows, every compressed box holding what is below it.
+void check_bvh(const Bvh& bvh, size_t spheres, const PrimitiveBox& prim, uint32_t leaf_size = gpu::kBvhLeafSize) {
   AG_FUZZ_CHECK(!bvh.nodes.empty());
   AG_FUZZ_CHECK(bvh.order.size() == spheres);
   auto empty_slot = [&](const gpu::BvhNode& n, int i) { return n.child[i] == 0; };
@@ -93,6 +125,10 @@ void check_bvh(const Bvh& bvh, size_t spheres, uint32_t leaf_size = gpu::kBvhLea
   }
   AG_FUZZ_CHECK(in_leaves == spheres);
   for (uint8_t r : reached) AG_FUZZ_CHECK(r);
+  glm::vec3 lo, hi;
+  subtree_box(bvh, 0, true, prim, lo, hi);
+  // The root test's box (the primitives' boxes as built: a triangle's padded) holds them all.
+  AG_FUZZ_CHECK(glm::all(glm::lessThanEqual(bvh.lo, lo)) && glm::all(glm::greaterThanEqual(bvh.hi, hi)));
 }
 
 // Mesh objects read no file here (the mesh loaders have a target of their
@@ -122,7 +158,14 @@ void check_triangles(const Scene& s) {
     }
     AG_FUZZ_CHECK(glm::length(glm::cross(t.p[1] - t.p[0], t.p[2] - t.p[0])) > 0.0f);
   }
-  if (!s.triangles.empty()) check_bvh(build_bvh(s.triangles), s.triangles.size(), gpu::kBvhTriangleLeafSize);
+  // A triangle's corners (the tree's boxes are these, padded: they hold them).
+  auto corners = [&](uint32_t k, glm::vec3& lo, glm::vec3& hi) {
+    const Triangle& t = s.triangles[k];
+    lo = glm::min(glm::min(t.p[0], t.p[1]), t.p[2]);
+    hi = glm::max(glm::max(t.p[0], t.p[1]), t.p[2]);
+  };
+  if (!s.triangles.empty())
+    check_bvh(build_bvh(s.triangles), s.triangles.size(), corners, gpu::kBvhTriangleLeafSize);
 }
 
 void run(const std::string& text) {
@@ -141,7 +184,11 @@ void run(const std::string& text) {
     // As create_scene_buffers: the BVH over the scene's spheres, walked by the
     // camera's centre ray the way the shader walks it.
     const Bvh bvh = build_bvh(s.spheres);
-    check_bvh(bvh, s.spheres.size());
+    // A sphere's box as build_bvh makes it.
+    check_bvh(bvh, s.spheres.size(), [&](uint32_t k, glm::vec3& lo, glm::vec3& hi) {
+      lo = s.spheres[k].center - glm::vec3(s.spheres[k].radius);
+      hi = s.spheres[k].center + glm::vec3(s.spheres[k].radius);
+    });
     const CameraBasis b = camera_basis(pose_from(s.camera), float(s.render.width) / float(s.render.height));
     const glm::vec3 dirs[] = {b.forward, {1, 0, 0}, {0, -1, 0}, {0, 0, 1}, glm::normalize(glm::vec3(-1, 1, -1))};
     // Where single precision has room (no coordinate near its limits, no sphere
