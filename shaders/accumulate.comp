@@ -56,6 +56,7 @@ layout(std430, binding = kAcBindingExtraList) buffer ExtraBlock {
 layout(std430, binding = kAcBindingGuide) readonly buffer GuideBlock { uvec4 guide[]; };  // with kDenoise
 layout(binding = kAcBindingFeaturesIn, rgba32f) uniform readonly image2D features_in;     // with kDenoise
 layout(binding = kAcBindingFeaturesOut, rgba32f) uniform writeonly image2D features_out;  // with kDenoise
+layout(binding = kAcBindingLdr, rgba8) uniform writeonly image2D out_ldr;                   // with u.display.x
 
 #include "random.glsl"
 #include "guide.glsl"
@@ -64,6 +65,7 @@ layout(binding = kAcBindingFeaturesOut, rgba32f) uniform writeonly image2D featu
 #include "scene_access.glsl"
 #include "chain.glsl"
 #include "trace_pattern.glsl"
+#include "srgb.glsl"
 
 // Bit tests, not isnan/isinf: those may be folded away by compilers that
 // assume no NaN without explicit float controls.
@@ -381,13 +383,15 @@ History fetch_history(ivec2 pix, float raw_distance, out float t, out vec4 targe
 
 // What a pixel's accumulate leaves: its new history (colour and count, one
 // store; the short history and the features where they are kept), the mask on
-// read-back frames, and on dumped frames the history as it was fetched (its
-// frames shown_count; its distance where fetched).
+// read-back frames, on dumped frames the history as it was fetched (its
+// frames shown_count; its distance where fetched), and with the fused tonemap
+// the displayed pixel of the new history (tonemap.comp's bytes).
 void store_pixel(ivec2 pix, vec3 result, float count, vec4 fast, vec4 features, uint mask, History h,
                  float shown_count, bool fetched) {
   if (fast_history()) imageStore(fast_out, pix, fast);
   if (kDenoise != 0u) imageStore(features_out, pix, features);
   imageStore(hist_out, pix, vec4(result, count));
+  if (u.display.x != 0u) imageStore(out_ldr, pix, display_colour(result, u.exposure));
   if (kWriteMask != 0u) imageStore(mask_out, pix, uvec4(mask | (h.valid ? kMaskAccepted : 0u)));
   if (kDebug != 0u) {
     imageStore(debug_colour, pix, vec4(h.colour, shown_count));

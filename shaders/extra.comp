@@ -22,9 +22,11 @@ layout(std430, binding = kExBindingList) readonly buffer ListBlock {
 };
 layout(binding = kExBindingHistory, rgba32f) uniform image2D history;  // rgb colour, a frames
 layout(binding = kExBindingMask, r32ui) uniform uimage2D mask_image;
+layout(binding = kExBindingLdr, rgba8) uniform writeonly image2D out_ldr;  // with u.display.x
 layout(push_constant) uniform ExtraPush { uint write_mask; };
 
 #include "trace.glsl"
+#include "srgb.glsl"
 
 const vec3 kLuma = vec3(0.2126, 0.7152, 0.0722);  // Rec. 709
 
@@ -80,7 +82,11 @@ void add_samples(uvec2 pix, uint pixel_index, uint k, vec3 partial_colour, float
     fresh = mix(partial_colour, fresh, max(a, count / (partial_count + count)));
     count += partial_count;
   }
-  if (used > 0u || kept) imageStore(history, ivec2(pix), vec4(fresh, count));
+  if (used > 0u || kept) {
+    imageStore(history, ivec2(pix), vec4(fresh, count));
+    // With the fused tonemap accumulate displayed the history before these samples.
+    if (u.display.x != 0u) imageStore(out_ldr, ivec2(pix), display_colour(fresh, u.exposure));
+  }
   if (write_mask != 0u) {
     uint m = imageLoad(mask_image, ivec2(pix)).r;
     if (kept) m |= kMaskAccepted;

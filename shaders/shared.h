@@ -230,6 +230,7 @@ AG_CONST kExtraSampleBase = 0x80000000u;  // extra sample j of a pixel is sample
 AG_CONST kExBindingList = 2;      // storage buffer: ExtraListHeader, then uvec4 entries (kExtraEntry*)
 AG_CONST kExBindingHistory = 3;   // rgba32f, this frame's history, colour and frames (accumulate's output), read and written
 AG_CONST kExBindingMask = 4;      // r32ui, the mask: the extra samples in bits kMaskExtraShift.., read and written
+AG_CONST kExBindingLdr = 6;       // rgba8, the displayed image, rewritten at the pixels it adds to where display.x is 1
 // Accumulate's binding of the list, and its switch.
 AG_CONST kAcBindingExtraList = 16;   // storage buffer, the extra-sample list (kSpecAccumExtra), appended to
 AG_CONST kSpecAccumExtra = 5;        // 1: append pixels that lost or lack history to the extra-sample list
@@ -238,6 +239,7 @@ AG_CONST kSpecAccumDenoise = 7;      // 1: also accumulate the denoise stage's a
 AG_CONST kAcBindingGuide = 17;       // storage buffer, this frame's guide (kRtBindingGuide), read with kSpecAccumDenoise
 AG_CONST kAcBindingFeaturesIn = 18;  // rgba32f, the history's albedo (rgb) and mean luma^2 (a), read
 AG_CONST kAcBindingFeaturesOut = 19; // rgba32f, the same, written
+AG_CONST kAcBindingLdr = 20;         // rgba8, the displayed image, written where FrameUniforms.display.x is 1
 
 // The denoise stage (denoise_stage.h, shaders/denoise_*.comp): spatiotemporal
 // variance-guided filtering (SVGF, Schied et al. 2017) of the accumulated
@@ -492,6 +494,11 @@ struct FrameUniforms {
   // a pixel gets this frame (0: none), y this frame's budget of extra samples
   // in all, z the frame's samples per pixel.
   uvec4 extra;
+  // x: 1 when the tonemap is fused into accumulate and the extra stage (with
+  // accumulation, a shown image and no denoise stage this frame): they also
+  // write the displayed rgba8 image of the history they write, and no tonemap
+  // dispatch is recorded. yzw 0.
+  uvec4 display;
 };
 
 #ifdef __cplusplus
@@ -506,7 +513,7 @@ static_assert(sizeof(Triangle) == 48);
 static_assert(offsetof(SceneUniforms, addresses) % 16 == 0);  // std140: a struct starts on 16 bytes
 static_assert(sizeof(Plane) == 32);
 static_assert(sizeof(Material) == 96);
-static_assert(sizeof(FrameUniforms) == 128 + 16 * 16);
+static_assert(sizeof(FrameUniforms) == 128 + 17 * 16);
 static_assert(sizeof(Light) == 48);
 static_assert(sizeof(SceneUniforms) <= 16384);
 }  // namespace ag::gpu

@@ -1,6 +1,7 @@
 // srgb.glsl: linear radiance to display sRGB, shared by the tonemap stage and
-// the denoise stage's last pass (which tonemaps its output when the frame is
-// displayed: one dispatch and one read of the image fewer). Exposure scales by
+// the stages that tonemap what they write when the frame is displayed (one
+// dispatch and one read of the image fewer): the denoise stage's last pass,
+// or without it accumulate and the extra stage. Exposure scales by
 // 2^stops, then the exact sRGB transfer function (IEC 61966-2-1) with a hard
 // clip; the 8-bit quantisation happens in the rgba8 image store.
 

@@ -335,23 +335,32 @@ TEST_F(Cli, ExrCompressionsAreLosslessButDwaa) {
 
 // With the denoise stage the tonemap runs in its last pass: the same bytes as
 // the separate stage, and no tonemap dispatch recorded.
+// The tonemap fused into the denoise stage's last pass, and without the
+// denoise stage into accumulate and the extra stage (which rewrites the pixels
+// it adds samples to: --extra-spp 8 on a moving camera gives it some).
 TEST_F(Cli, FusedTonemapGivesTheSeparateStagesBytes) {
   std::string scene = write("scene.json", kScene);
-  std::map<std::string, std::string> png;
-  std::map<std::string, nlohmann::json> log;
-  for (const char* fuse : {"on", "off"}) {
-    const std::string f(fuse);
-    Result r = run("render " + scene + " --frames 3 --camera-path orbit:1 --denoise svgf --validation --fuse-tonemap " +
-                   f + " --frame-log " + path("log-" + f + ".json") + " --out " + path("t-" + f + ".png"));
-    ASSERT_EQ(r.code, 0) << r.err;
-    png[f] = slurp(path("t-" + f + ".png"));
-    std::ifstream in(path("log-" + f + ".json"));
-    log[f] = nlohmann::json::parse(in);
+  for (const char* denoise : {"svgf", "off"}) {
+    std::map<std::string, std::string> png;
+    std::map<std::string, nlohmann::json> log;
+    for (const char* fuse : {"on", "off"}) {
+      const std::string f(fuse);
+      Result r = run("render " + scene + " --frames 3 --camera-path orbit:1 --extra-spp 8 --denoise " +
+                     std::string(denoise) + " --validation --fuse-tonemap " + f + " --frame-log " +
+                     path("log-" + f + ".json") + " --out " + path("t-" + f + ".png"));
+      ASSERT_EQ(r.code, 0) << r.err;
+      png[f] = slurp(path("t-" + f + ".png"));
+      std::ifstream in(path("log-" + f + ".json"));
+      log[f] = nlohmann::json::parse(in);
+    }
+    EXPECT_TRUE(png["on"] == png["off"]) << denoise << ": the fused tonemap changed the image";
+    for (const auto& fr : log["on"]["frames"]) EXPECT_LT(fr["tonemap_ms"].get<double>(), 0.0) << fr.dump();
+    for (const auto& fr : log["off"]["frames"]) EXPECT_GE(fr["tonemap_ms"].get<double>(), 0.0) << fr.dump();
+    bool extra = false;
+    for (const auto& fr : log["on"]["frames"]) extra = extra || fr["extra_ms"].get<double>() >= 0.0;
+    EXPECT_TRUE(extra) << denoise << ": the extra stage must run for the test to cover it";
+    for (const char* f : {"t-on.png", "t-off.png", "log-on.json", "log-off.json"}) fs::remove(path(f));
   }
-  EXPECT_TRUE(png["on"] == png["off"]) << "the fused tonemap changed the image";
-  for (const auto& fr : log["on"]["frames"]) EXPECT_LT(fr["tonemap_ms"].get<double>(), 0.0) << fr.dump();
-  for (const auto& fr : log["off"]["frames"]) EXPECT_GE(fr["tonemap_ms"].get<double>(), 0.0) << fr.dump();
-  for (const char* f : {"t-on.png", "t-off.png", "log-on.json", "log-off.json"}) fs::remove(path(f));
   expect_bad_input("render " + scene + " --fuse-tonemap maybe --out " + path("o.png"), {"--fuse-tonemap", "maybe"});
 }
 

@@ -25,6 +25,7 @@ AccumulateStage create_accumulate_stage(const vk::Context& ctx, const Accumulate
       VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kAcBindingExtraList
       VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kAcBindingGuide
       image, image,                       // features in, out
+      image,                              // kAcBindingLdr
   };
   for (uint32_t v = 0; v < 3; ++v) {
     if (v == kAccumWithDebug && !in.debug) break;
@@ -78,6 +79,7 @@ void write_accumulate_sets(const vk::Context& ctx, AccumulateStage& st, VkDescri
           {gpu::kAcBindingGuide, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, in.guide->buffer},
           {gpu::kAcBindingFeaturesIn, image, VK_NULL_HANDLE, h.features[parity].view},
           {gpu::kAcBindingFeaturesOut, image, VK_NULL_HANDLE, h.features[1 - parity].view},
+          {gpu::kAcBindingLdr, image, VK_NULL_HANDLE, in.ldr->view},
       };
       vk::write_descriptors(ctx, st.sets[slot * 2 + parity], writes);
     }

@@ -49,6 +49,7 @@ struct AccumulateInputs {
   std::array<const vk::Image*, 2> chain_image;
   const vk::Buffer* extra_list;  // shared.h ExtraListHeader (a stand-in without extra samples)
   const vk::Buffer* guide;       // shared.h kRtBindingGuide (a stand-in without the denoise stage)
+  const vk::Image* ldr;          // the displayed rgba8 image (kAcBindingLdr; a stand-in without tonemap)
 };
 
 // What a frame's accumulate writes besides the history: the mask and the

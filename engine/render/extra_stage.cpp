@@ -15,6 +15,7 @@ std::vector<VkDescriptorType> extra_bindings() {
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kExBindingHistory
       VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kExBindingMask
       VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,  // kRtBindingRayCount
+      VK_DESCRIPTOR_TYPE_STORAGE_IMAGE,   // kExBindingLdr
   };
   return bindings;
 }
@@ -30,7 +31,7 @@ ExtraStage create_extra_stage(const vk::Context& ctx, const RaytraceStage& raytr
 
 void write_extra_sets(const vk::Context& ctx, ExtraStage& st, VkDescriptorPool pool,
                       const std::vector<VkBuffer>& frame_uniforms, const RaytraceStage& raytrace, const vk::Buffer& list,
-                      const HistoryImages& history, const vk::Image& mask) {
+                      const HistoryImages& history, const vk::Image& mask, const vk::Image& ldr) {
   const uint32_t slots = uint32_t(frame_uniforms.size());
   st.sets = vk::allocate_sets(ctx, pool, st.pipeline.set_layout, 2 * slots);
   const auto image = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, buffer = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
@@ -43,6 +44,7 @@ void write_extra_sets(const vk::Context& ctx, ExtraStage& st, VkDescriptorPool p
           {gpu::kExBindingHistory, image, VK_NULL_HANDLE, history.colour[1 - parity].view},
           {gpu::kRtBindingRayCount, buffer, raytrace.ray_count.buffer},
           {gpu::kExBindingMask, image, VK_NULL_HANDLE, mask.view},
+          {gpu::kExBindingLdr, image, VK_NULL_HANDLE, ldr.view},
       };
       vk::write_descriptors(ctx, st.sets[slot * 2 + parity], writes);
     }

@@ -26,7 +26,7 @@ ExtraStage create_extra_stage(const vk::Context& ctx, const RaytraceStage& raytr
 // list: shared.h ExtraListHeader and its entries.
 void write_extra_sets(const vk::Context& ctx, ExtraStage& st, VkDescriptorPool pool,
                       const std::vector<VkBuffer>& frame_uniforms, const RaytraceStage& raytrace, const vk::Buffer& list,
-                      const HistoryImages& history, const vk::Image& mask);
+                      const HistoryImages& history, const vk::Image& mask, const vk::Image& ldr);
 // write_mask: also record each pixel's extra samples in the mask (frames read back).
 void record_extra(VkCommandBuffer cmd, const ExtraStage& st, uint32_t slot, uint32_t parity, const vk::Buffer& list,
                   bool write_mask);

@@ -158,10 +158,10 @@ void Renderer::create_size_dependent() {
                           {{&res_.raw[0], &res_.raw[1]}, &res_.history, &res_.mask, &res_.debug_colour,
                            &res_.debug_distance, &res_.debug_position, &raytrace_.scene,
                            {&res_.target[0], &res_.target[1]}, {&res_.chain[0], &res_.chain[1]}, &res_.extra_list,
-                           &res_.denoise.guide});
+                           &res_.denoise.guide, &res_.ldr});
   if (plan.extra)
     write_extra_sets(ctx_, extra_, descriptor_pool_, uniform_buffers, raytrace_, res_.extra_list, res_.history,
-                     res_.mask);
+                     res_.mask, res_.ldr);
   if (plan.denoise) write_denoise_sets(ctx_, denoise_, descriptor_pool_, uniform_buffers, res_.history, res_.ldr);
   if (settings_.tonemap) {
     // Parity p writes history[1 - p]; without accumulation the raw colour.
@@ -294,7 +294,8 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, const FrameRecipe& 
     // Accumulate reads this frame's colour, distance and chain, the previous
     // frame's (what the history's pixels showed) and the history the previous
     // frame's accumulate wrote; it overwrites the other history set, the mask
-    // and the debug images, which earlier frames read.
+    // and the debug images, which earlier frames read, and with the fused
+    // tonemap the rgba8 image, which the previous frame's copy or presentation read.
     vk::ImageBarrier before_accumulate[] = {
         before_read(res_.target[p]),      before_read(res_.chain[p]),
         before_read(res_.target[1 - p]),  before_read(res_.chain[1 - p]),
@@ -303,8 +304,9 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, const FrameRecipe& 
         before_write(hist.fast[1 - p]),   before_write(hist.features[1 - p]),
         before_write(res_.mask),          before_write(res_.debug_colour),
         before_write(res_.debug_distance), before_write(res_.debug_position),
+        before_write(res_.ldr),
     };
-    vk::image_barriers(ctx_, cmd, before_accumulate, 14);
+    vk::image_barriers(ctx_, cmd, before_accumulate, recipe.display_in_accumulate ? 15 : 14);
     if (recipe.extra) {
       // The extra-sample list starts empty: the previous frame's extra stage
       // has read it (as its dispatch's arguments and in the shader) before it
@@ -324,9 +326,9 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, const FrameRecipe& 
 
     if (recipe.extra) {
       // The extra stage reads the list accumulate wrote (the header as its
-      // dispatch's arguments) and reads and writes the history colour, count
-      // and mask accumulate wrote: one memory barrier covers them all (no
-      // layout changes).
+      // dispatch's arguments) and reads and writes the history and mask
+      // accumulate wrote (and with the fused tonemap rewrites rgba8 pixels):
+      // one memory barrier covers them all (no layout changes).
       vk::memory_barrier(ctx_, cmd, kCompute, kWrite, kCompute | kIndirect, kRead | kWrite | kIndirectRead);
       vk::begin_stage(ctx_, cmd, slot.timer, kStageExtra);
       record_extra(cmd, extra_, slot_index, p, res_.extra_list, recipe.readback);
@@ -355,7 +357,7 @@ void Renderer::record_frame(Slot& slot, uint32_t slot_index, const FrameRecipe& 
     }
   }
 
-  if (settings_.tonemap && !fused_tonemap) {
+  if (settings_.tonemap && !fused_tonemap && !recipe.display_in_accumulate) {
     // Tonemap reads the accumulated colour (or the raw or denoised colour,
     // made visible above) and overwrites the rgba8 image, which the previous
     // frame's copy or presentation read.
@@ -494,6 +496,12 @@ void Renderer::submit_frame(const CameraPose& pose, uint32_t frame_index, bool r
                        settings_.spp, glm::floatBitsToUint(settings_.extra_agree));
   const uint32_t prev_frame = previous_frame_.value_or(frame_index);
   u.jitter = glm::vec4(frame_jitter(settings_.seed, frame_index), frame_jitter(settings_.seed, prev_frame));
+  // The tonemap fused into the last stage that writes a pixel: the denoise
+  // stage's last pass when it runs (denoise_.tonemap), else accumulate and the
+  // extra stage, which write the history.
+  const bool denoise = denoise_on_ && accumulating();
+  const bool display_in_accumulate = accumulating() && settings_.tonemap && settings_.fuse_tonemap && !denoise;
+  u.display = glm::uvec4(display_in_accumulate ? 1u : 0u, 0u, 0u, 0u);
   std::memcpy(slot.uniforms.mapped, &u, sizeof(u));
   slot.frame = frame_index;
   // Extra samples go to pixels that lose their history under a moving camera;
@@ -503,7 +511,8 @@ void Renderer::submit_frame(const CameraPose& pose, uint32_t frame_index, bool r
   recipe.dump = dump;
   recipe.still = still && u.history_valid;
   recipe.extra = extra_.pipeline.pipeline && mode_ == gpu::kAccumReproject && u.history_valid && !still;
-  recipe.denoise = denoise_on_ && accumulating();
+  recipe.denoise = denoise;
+  recipe.display_in_accumulate = display_in_accumulate;
   recipe.present = present;
   record_frame(slot, slot_index, recipe);
 

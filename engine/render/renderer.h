@@ -61,6 +61,7 @@ struct FrameRecipe {
   bool still = false;     // the camera did not move and the history holds: the plain accumulate pipeline
   bool extra = false;     // the extra-sample stage
   bool denoise = false;   // the denoise stage
+  bool display_in_accumulate = false;  // accumulate (and the extra stage) tonemap, no tonemap dispatch
   const PresentHook* present = nullptr;
 };
 

@@ -17,7 +17,7 @@ struct RenderSettings {
   uint32_t seed = 0;
   float exposure = 0.0f;   // stops
   bool tonemap = true;     // record the tonemap stage (only needed for PNG / display)
-  bool fuse_tonemap = true; // with the denoise stage, its last pass tonemaps (no tonemap dispatch)
+  bool fuse_tonemap = true; // with accumulation the last stage writing a pixel tonemaps (no tonemap dispatch)
   bool generic = false;    // the all-features raytrace pipeline instead of the scene's specialisation
   SceneLayout scene_layout = SceneLayout::kAuto;
 

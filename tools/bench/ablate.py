@@ -56,6 +56,10 @@ ABLATIONS = {
         "if (kTonemap != 0u) imageStore(out_ldr, p, display_colour(illum * albedo, u.exposure));",
         "if (kTonemap != 0u && illum.r < -1e30) imageStore(out_ldr, p, display_colour(illum * albedo, u.exposure));",
         "the rgba8 store of the tonemap fused into the denoise stage's last pass (and the sRGB encoding)"),
+    "accumulate-no-fused-tonemap-store": (
+        "accumulate.comp", "if (u.display.x != 0u) imageStore(out_ldr, pix, display_colour(result, u.exposure));",
+        "if (u.display.x != 0u && result.r < -1e30) imageStore(out_ldr, pix, display_colour(result, u.exposure));",
+        "the rgba8 store of the tonemap fused into accumulate without the denoise stage (and the sRGB encoding)"),
     "accumulate-no-history-length": (
         "accumulate.comp", "tap_len[k] = history_length(tap_xy[k]);",
         "tap_len[k] = 3.0 + 1e-3 * float(tap_xy[k].x);",

@@ -63,8 +63,9 @@ void add_render_flags(CLI::App* cmd, RenderFlags& f) {
   cmd->add_option("--denoise-feedback", f.denoise_feedback,
                   "svgf: on: the first a-trous pass's output replaces the colour history, as SVGF does; off (default)");
   cmd->add_option("--fuse-tonemap", f.fuse_tonemap,
-                  "on: with the denoise stage its last pass also tonemaps, and no tonemap dispatch is recorded "
-                  "(default); off: the separate tonemap stage (to measure the difference; the same bytes)");
+                  "on: with accumulation the last stage that writes a pixel also tonemaps it (the denoise stage's "
+                  "last pass, else accumulate and the extra stage), and no tonemap dispatch is recorded (default); "
+                  "off: the separate tonemap stage (to measure the difference; the same bytes)");
   cmd->add_option("--watchdog", f.watchdog,
                   "seconds a frame may take before the run ends with exit 75 naming it (a hung dispatch); auto "
                   "(default): 20 times the longest frame so far, at least 10 s, and for the first frame 300 s or 1 us a "
