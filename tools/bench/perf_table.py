@@ -31,11 +31,12 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 
 
 def stages(exe, scene, size, frames):
-    """Median stage times (ms) of a reprojecting sequence, orbit 1 degree a frame."""
+    """Median stage times (ms) of a reprojecting sequence, orbit 1 degree a frame. The tonemap as a
+    stage of its own (--fuse-tonemap off): fused, its store would be timed inside accumulate."""
     with tempfile.NamedTemporaryFile(suffix=".json") as out:
         subprocess.run([exe, "bench", scene, "--size", size, "--spp", "1", "--frames", str(frames), "--warmup", "2",
                         "--repeat", "1", "--camera-path", "orbit:1", "--accumulate", "reproject", "--alpha", "0.1",
-                        "--json", out.name], check=True, stdout=subprocess.DEVNULL)
+                        "--fuse-tonemap", "off", "--json", out.name], check=True, stdout=subprocess.DEVNULL)
         c = json.load(open(out.name))["configs"][0]
     return {k: c[k + "_ms"]["median"] for k in ("raytrace", "accumulate", "tonemap", "frame_wall")}
 
@@ -107,7 +108,8 @@ def main():
             "%.2fx" % med["peer_off"], ">= 2.5x", med["peer_off"] >= 2.5)
     row("accumulate (reproject, every pixel traced, orbit 1 degree a frame, 1280x720) / raytrace",
         "%.0f %% (%.1f / %.1f ms)" % (100 * med["acc"], med["acc_ms"], med["rt"]), "<= 25 %", med["acc"] <= 0.25)
-    row("tonemap / raytrace", "%.1f %% (%.1f ms)" % (100 * med["tm"], med["tm_ms"]), "<= 5 %", med["tm"] <= 0.05)
+    row("tonemap (a stage of its own: --fuse-tonemap off) / raytrace", "%.1f %% (%.1f ms)" % (100 * med["tm"], med["tm_ms"]),
+        "<= 5 %", med["tm"] <= 0.05)
     if have_x:
         row("viewer with its defaults (denoise on, every pixel traced), 640x360, 1 spp, orbit 0.5 degree a frame "
             "(steady fps)", "%.1f fps" % med["v360"], ">= 60 fps", med["v360"] >= 60)
