@@ -241,8 +241,11 @@ def measure_times(a, engine, sc, configs):
         for cs in groups.values():
             c = cs[0]
             warmup = 3 if c["accumulate"] == "none" else a.time_warmup
+            # The tonemap as a stage of its own, left out of every method's time alike (fused, it
+            # would be timed inside accumulate or the denoise stage, and not without accumulation).
             res, device = engine.bench(sc.load(c["scene"])[0], c["path"], c["size"], [x["spp"] for x in cs],
-                                       method_of(c), c["light_sampling"], a.time_frames, warmup)
+                                       method_of(c) + ["--fuse-tonemap", "off"], c["light_sampling"],
+                                       a.time_frames, warmup)
             for x in cs:
                 stage, wall = res[x["spp"]]
                 ms = sum(v for k, v in stage.items() if k != "tonemap")
