@@ -356,7 +356,7 @@ void request_extra(ivec2 pix, float have, vec3 partial_colour, float partial_cou
 }
 
 // The pixel's own geometry from this frame's raytrace output, and its history
-// (h.valid: one of some frames was found). raw_distance: the raw colour's
+// (h.valid: a history of at least one frame was found). raw_distance: the raw colour's
 // alpha. With chains a pixel is reprojected by the length of the path to what
 // it shows (target.w), which is the first-hit distance t where there is no
 // specular vertex. A negative distance marks a pixel with a chain (shared.h):
