@@ -137,17 +137,17 @@ struct Builder {
   }
 };
 
-// The 4-wide tree from the binary one. A wide node takes a binary interior
-// node's two children and opens interior ones among them, the shallowest
-// first (the largest box among equals), until it has four: so every interior
-// child of a wide node is at least two binary levels below it, and the wide
-// tree at most half as deep (shared.h kBvhStackSize).
 // A wide node before its boxes are compressed (compress_node).
 struct WideNode {
   std::array<Box, 4> box;
   std::array<uint32_t, 4> child{};  // shared.h BvhNode; 0: no child
 };
 
+// The 4-wide tree from the binary one. A wide node takes a binary interior
+// node's two children and opens interior ones among them, the shallowest
+// first (the largest box among equals), until it has four: so every interior
+// child of a wide node is at least two binary levels below it, and the wide
+// tree at most half as deep (shared.h kBvhStackSize).
 struct Collapser {
   const std::vector<BinNode>& bin;
   std::vector<WideNode>& wide;
