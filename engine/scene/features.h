@@ -14,10 +14,10 @@ uint32_t scene_features(const Scene& scene);
 // Whether some object is a perfect mirror or clear glass, which a specular
 // chain passes through (shaders/chain.glsl specular_kind, the same rule).
 bool scene_has_specular(const Scene& scene);
-std::string describe_features(uint32_t mask);
+std::string describe_features(uint32_t mask);  // "diffuse metal dielectric ..."
 // The lights light sampling chooses among: emissive spheres, and one per
 // emissive material of the triangles (the loader gives each emissive mesh
 // object a material of its own).
-size_t scene_light_count(const Scene& scene);  // "diffuse metal dielectric ..."
+size_t scene_light_count(const Scene& scene);
 
 }  // namespace ag
