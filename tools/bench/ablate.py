@@ -3,8 +3,11 @@
 
 Each ablation is one textual edit of one shader (a store made conditional on an
 impossible value, a load replaced by a constant, ...; a few are alternatives
-rather than removals, such as another mapping of lanes to pixels). For each, this copies the
-built executable next to its own SPIR-V, compiles the edited shader there with
+rather than removals, such as another mapping of lanes to pixels), or a patch of
+the shaders in tools/bench/patches/ (an alternative too large for one edit, kept
+with its measurement: `git apply` applies it to a copy of shaders/). For each,
+this copies the built executable next to its own SPIR-V, compiles the edited
+shaders there (every .comp the edit reaches, through its includes) with
 glslangValidator, and then runs `afterglow bench` for the unedited build and
 every ablation, interleaved round by round (this machine's timings drift), and
 prints each stage's median over rounds and the difference from the unedited
@@ -15,10 +18,13 @@ anything.
     python3 tools/bench/ablate.py --build-only /tmp/ablated --ablation extra-partial-full-count   # a build for --bin
     python3 tools/bench/ablate.py --rounds 5 --ablation raytrace-no-store \\
         --ablation accumulate-no-history-store --ablation accumulate-no-count-store
+    python3 tools/bench/ablate.py --scene scenes/bunny.json --bench-args "--size 640x360 --spp 4 --frames 8" \\
+        --ablation raytrace-packet-traversal
 """
 import argparse
 import json
 import os
+import re
 import shlex
 import shutil
 import statistics
@@ -28,7 +34,8 @@ import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-# name: (shader, text, replacement, what it measures)
+# name: (shader, text, replacement, what it measures), or for a patch
+# ("patch", file under tools/bench/patches/, None, what it measures)
 ABLATIONS = {
     "raytrace-no-store": (
         "raytrace.comp", "  raw[pixel_index] = vec4(colour, distance);",
@@ -83,28 +90,62 @@ ABLATIONS = {
         "tonemap.comp", "imageStore(out_ldr, pix, vec4(srgb_encode(c), 1.0));",
         "imageStore(out_ldr, pix, vec4(clamp(c, 0.0, 1.0), 1.0));",
         "the sRGB transfer function (pow)"),
+    "raytrace-packet-traversal": (
+        "patch", "raytrace-packet-traversal.patch", None,
+        "not taken out: the closest-hit traversal as a packet (the subgroup's lanes walk the tree together, "
+        "every node index uniform; the same bytes)"),
 }
 
 
+def includes(path):
+    """The files a shader source includes (quoted, beside it), transitively."""
+    out, todo = set(), [path]
+    while todo:
+        here = todo.pop()
+        for line in open(here):
+            m = re.match(r'\s*#include\s+"([^"]+)"', line)
+            if m:
+                inc = os.path.join(os.path.dirname(here), m.group(1))
+                if inc not in out and os.path.exists(inc):
+                    out.add(inc)
+                    todo.append(inc)
+    return out
+
+
 def make_build(exe, name, edit, workdir):
-    """A copy of the executable and its SPIR-V, with one shader edited and recompiled."""
+    """A copy of the executable and its SPIR-V, with the shaders edited and the ones it reaches recompiled."""
     out = os.path.join(workdir, name)
     os.makedirs(os.path.join(out, "shaders"))
     shutil.copy2(exe, out)
     src_spv = os.path.join(os.path.dirname(exe), "shaders")
     for f in os.listdir(src_spv):
         shutil.copy2(os.path.join(src_spv, f), os.path.join(out, "shaders", f))
-    if edit:
-        shader, text, repl, _ = edit
-        src = open(os.path.join(ROOT, "shaders", shader)).read()
+    if not edit:
+        return os.path.join(out, os.path.basename(exe))
+    # The edit is made to a copy of the sources, so that includes resolve to the edited files.
+    src = os.path.join(workdir, name + "-src")
+    shutil.copytree(os.path.join(ROOT, "shaders"), os.path.join(src, "shaders"))
+    shader, text, repl, _ = edit
+    if shader == "patch":
+        patch = os.path.join(ROOT, "tools", "bench", "patches", text)
+        done = subprocess.run(["git", "apply", "--numstat", "--apply", patch], cwd=src, capture_output=True, text=True)
+        if done.returncode != 0:
+            raise SystemExit("ablate: %s: %s does not apply to shaders/: %s" % (name, patch, done.stderr.strip()))
+        changed = {os.path.join(src, line.split("\t")[2]) for line in done.stdout.splitlines()}
+    else:
+        path = os.path.join(src, "shaders", shader)
+        code = open(path).read()
         # Every occurrence (the traced and untraced pixels' stores are the same line); none is a stale ablation.
-        if src.count(text) < 1:
+        if code.count(text) < 1:
             raise SystemExit("ablate: %s: the text of ablation %s is not in shaders/%s" % (name, name, shader))
-        edited = os.path.join(workdir, name + "-" + shader)
-        open(edited, "w").write(src.replace(text, repl))
-        subprocess.run(["glslangValidator", "-V", "--target-env", "vulkan1.2", "-I" + os.path.join(ROOT, "shaders"),
-                        "-o", os.path.join(out, "shaders", shader + ".spv"), edited], check=True,
-                       stdout=subprocess.DEVNULL)
+        open(path, "w").write(code.replace(text, repl))
+        changed = {path}
+    for comp in sorted(os.listdir(os.path.join(src, "shaders"))):
+        path = os.path.join(src, "shaders", comp)
+        if not comp.endswith(".comp") or not (changed & ({path} | includes(path))):
+            continue
+        subprocess.run(["glslangValidator", "-V", "--target-env", "vulkan1.2", "-I" + os.path.join(src, "shaders"), "-o",
+                        os.path.join(out, "shaders", comp + ".spv"), path], check=True, stdout=subprocess.DEVNULL)
     return os.path.join(out, os.path.basename(exe))
 
 
