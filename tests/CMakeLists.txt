@@ -68,6 +68,12 @@ add_test(NAME report.committed
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tests/check_report.py check ${CMAKE_SOURCE_DIR}/docs/results
           ${CMAKE_SOURCE_DIR}/docs/results.md)
 
+# Every ablation of tools/bench/ablate.py still applies to the shaders and compiles (a stale one
+# would measure nothing).
+add_test(NAME tools.ablations
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_SOURCE_DIR}/tools/bench/ablate.py --exe $<TARGET_FILE:afterglow>
+          --build-only ${CMAKE_BINARY_DIR}/ablations --ablation all)
+
 # The GPU bundle from an empty folder, with the bundle's libraries alone, on this machine's driver.
 # A release build's: a sanitizer build carries its runtimes and is about ten times larger.
 if(NOT AFTERGLOW_SANITIZE)

@@ -16,6 +16,7 @@ anything.
 
     python3 tools/bench/ablate.py --list
     python3 tools/bench/ablate.py --build-only /tmp/ablated --ablation extra-partial-full-count   # a build for --bin
+    python3 tools/bench/ablate.py --build-only /tmp/ablated --ablation all   # every one still applies and compiles
     python3 tools/bench/ablate.py --rounds 5 --ablation raytrace-no-store \\
         --ablation accumulate-no-history-store --ablation accumulate-no-count-store
     python3 tools/bench/ablate.py --scene scenes/bunny.json --bench-args "--size 640x360 --spp 4 --frames 8" \\
@@ -83,13 +84,12 @@ ABLATIONS = {
         "accumulate.comp", "    partial_count = n * h.coverage;", "    partial_count = n;",
         "not taken out: a partial footprint's history, when kept, counts for all its frames (not for its matched part)"),
     "tonemap-no-store": (
-        "tonemap.comp", "  imageStore(out_ldr, pix, vec4(srgb_encode(c), 1.0));",
-        "  vec3 o = srgb_encode(c);\n  if (o.r < -1.0) imageStore(out_ldr, pix, vec4(o, 1.0));",
+        "tonemap.comp", "  imageStore(out_ldr, pix, display_colour(c, u.exposure));",
+        "  vec4 o = display_colour(c, u.exposure);\n  if (o.r < -1.0) imageStore(out_ldr, pix, o);",
         "the rgba8 image store"),
     "tonemap-no-srgb": (
-        "tonemap.comp", "imageStore(out_ldr, pix, vec4(srgb_encode(c), 1.0));",
-        "imageStore(out_ldr, pix, vec4(clamp(c, 0.0, 1.0), 1.0));",
-        "the sRGB transfer function (pow)"),
+        "srgb.glsl", "  return vec4(srgb_encode(c), 1.0);", "  return vec4(clamp(c, 0.0, 1.0), 1.0);",
+        "the sRGB transfer function (pow), in every stage that encodes the display colour"),
     "raytrace-packet-traversal": (
         "patch", "raytrace-packet-traversal.patch", None,
         "not taken out: the closest-hit traversal as a packet (the subgroup's lanes walk the tree together, "
@@ -114,7 +114,10 @@ def includes(path):
 
 def make_build(exe, name, edit, workdir):
     """A copy of the executable and its SPIR-V, with the shaders edited and the ones it reaches recompiled."""
-    out = os.path.join(workdir, name)
+    out, src = os.path.join(workdir, name), os.path.join(workdir, name + "-src")
+    for d in (out, src):
+        if os.path.exists(d):
+            shutil.rmtree(d)
     os.makedirs(os.path.join(out, "shaders"))
     shutil.copy2(exe, out)
     src_spv = os.path.join(os.path.dirname(exe), "shaders")
@@ -123,7 +126,6 @@ def make_build(exe, name, edit, workdir):
     if not edit:
         return os.path.join(out, os.path.basename(exe))
     # The edit is made to a copy of the sources, so that includes resolve to the edited files.
-    src = os.path.join(workdir, name + "-src")
     shutil.copytree(os.path.join(ROOT, "shaders"), os.path.join(src, "shaders"))
     shader, text, repl, _ = edit
     if shader == "patch":
@@ -164,7 +166,7 @@ def main():
     ap.add_argument("--scene", default=os.path.join(ROOT, "scenes", "paper.json"))
     ap.add_argument("--bench-args", default="--size 1280x720 --spp 1 --frames 8 --warmup 2 --camera-path orbit:1 "
                     "--accumulate reproject --alpha 0.1")
-    ap.add_argument("--ablation", action="append", default=[], help="a name from --list; repeatable")
+    ap.add_argument("--ablation", action="append", default=[], help="a name from --list; repeatable; all: every one")
     ap.add_argument("--rounds", type=int, default=4)
     ap.add_argument("--list", action="store_true", help="list the ablations and exit")
     ap.add_argument("--build-only", metavar="DIR",
@@ -174,13 +176,13 @@ def main():
         for k, v in ABLATIONS.items():
             print("%-30s %s: %s" % (k, v[0], v[3]))
         return
+    if "all" in a.ablation:
+        a.ablation = list(ABLATIONS)
     for name in a.ablation:
         if name not in ABLATIONS:
             raise SystemExit("ablate: --ablation: no ablation named %s (see --list)" % name)
     if a.build_only:
         for name in a.ablation:
-            if os.path.exists(os.path.join(a.build_only, name)):
-                shutil.rmtree(os.path.join(a.build_only, name))
             print(make_build(a.exe, name, ABLATIONS[name], a.build_only))
         return
     common = shlex.split(a.bench_args)
