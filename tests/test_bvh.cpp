@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "render/scene_buffers.h"
+#include "bvh_check.h"
 #include "render_helpers.h"
 #include "scene/bvh.h"
 #include "util/error.h"
@@ -112,39 +113,6 @@ TEST(Bvh, DegenerateScenesStayWithinTheStack) {
 // flat in one axis (a zero extent); and an empty slot is child 0.
 glm::vec3 lo_of(const SphereObject& s) { return s.center - glm::vec3(s.radius); }
 glm::vec3 hi_of(const SphereObject& s) { return s.center + glm::vec3(s.radius); }
-size_t check_contained(const Bvh& bvh, const std::vector<SphereObject>& spheres, uint32_t node, int& failures) {
-  size_t leaves = 0;
-  const gpu::BvhNode& n = bvh.nodes[node];
-  for (int i = 0; i < 4; ++i) {
-    const uint32_t ref = n.child[i];
-    if (ref == 0) continue;
-    glm::vec3 lo, hi;
-    child_box(n, i, lo, hi);
-    // The primitives below the slot.
-    std::vector<uint32_t> todo = {ref};
-    while (!todo.empty()) {
-      const uint32_t r = todo.back();
-      todo.pop_back();
-      const uint32_t first = r >> 4, count = r & 15u;
-      if (count == 0) {
-        for (uint32_t c : {0, 1, 2, 3})
-          if (bvh.nodes[first].child[c] != 0) todo.push_back(bvh.nodes[first].child[c]);
-        continue;
-      }
-      for (uint32_t k = first; k < first + count; ++k) {
-        const SphereObject& s = spheres[bvh.order[k]];
-        if (glm::any(glm::lessThan(lo_of(s), lo)) || glm::any(glm::greaterThan(hi_of(s), hi))) {
-          if (++failures <= 5)
-            ADD_FAILURE() << "node " << node << " slot " << i << ": sphere " << bvh.order[k] << " outside its box";
-        }
-      }
-    }
-    if ((ref & 15u) == 0) leaves += check_contained(bvh, spheres, ref >> 4, failures);
-    else leaves += ref & 15u;
-  }
-  return leaves;
-}
-
 TEST(Bvh, CompressedBoxesContainTheirChildren) {
   std::mt19937 rng(23);
   std::vector<std::pair<const char*, std::vector<SphereObject>>> scenes;
@@ -163,14 +131,17 @@ TEST(Bvh, CompressedBoxesContainTheirChildren) {
   scenes.push_back({"huge and tiny", {{glm::vec3(0), 1e30f, 0}, {glm::vec3(1e-20f), 1e-30f, 0}, {glm::vec3(-5), 1.0f, 0}}});
   for (auto& [what, spheres] : scenes) {
     Bvh bvh = build_bvh(spheres);
-    int failures = 0;
-    EXPECT_EQ(check_contained(bvh, spheres, 0, failures), spheres.size()) << what << ": every sphere in one leaf";
-    EXPECT_EQ(failures, 0) << what;
-    // The tree's exact bounds, and hits as brute force's where rays can be aimed (not the 1e30 sphere).
-    glm::vec3 lo(INFINITY), hi(-INFINITY);
-    for (const auto& sp : spheres) lo = glm::min(lo, lo_of(sp)), hi = glm::max(hi, hi_of(sp));
-    EXPECT_EQ(bvh.lo, lo) << what;
-    EXPECT_EQ(bvh.hi, hi) << what;
+    const BoxCheck check = check_boxes(bvh, [&](uint32_t k, glm::vec3& lo, glm::vec3& hi) {
+      lo = lo_of(spheres[k]);
+      hi = hi_of(spheres[k]);
+    });
+    EXPECT_EQ(check.primitives, spheres.size()) << what << ": every sphere in one leaf";
+    EXPECT_TRUE(check.uncontained.empty()) << what << ": " << check.uncontained.size() << " slots, the first node "
+                                           << check.uncontained[0].first << " slot " << check.uncontained[0].second;
+    // The tree's exact bounds (the union of the spheres' boxes), and hits as
+    // brute force's where rays can be aimed (not the 1e30 sphere).
+    EXPECT_EQ(bvh.lo, check.lo) << what;
+    EXPECT_EQ(bvh.hi, check.hi) << what;
   }
   expect_same_hits(scenes[1].second, rng, 20000, 1200.0f, "radii 1e-6 to 1e4");
   expect_same_hits(scenes[3].second, rng, 20000, 60.0f, "a flat layer");

@@ -10,6 +10,7 @@
 #include <limits>
 #include <vector>
 
+#include "../bvh_check.h"
 #include "camera/camera.h"
 #include "fuzz_common.h"
 #include "render/scene_buffers.h"
@@ -52,41 +53,10 @@ void check_scene(const Scene& s) {
   AG_FUZZ_CHECK(fuzz::finite(b.top_left) && fuzz::finite(b.horizontal) && fuzz::finite(b.vertical));
 }
 
-// A primitive's box by its index in the scene (a sphere's or a triangle's corners).
-using PrimitiveBox = std::function<void(uint32_t, glm::vec3&, glm::vec3&)>;
-
-// The box of the primitives below ref (a node's child slot), after checking
-// that every slot below it holds its primitives within its compressed box as
-// the shader decodes it (shared.h BvhNode); for the root, ref 0.
-void subtree_box(const Bvh& bvh, uint32_t ref, bool root, const PrimitiveBox& prim, glm::vec3& lo, glm::vec3& hi) {
-  lo = glm::vec3(std::numeric_limits<float>::infinity());
-  hi = -lo;
-  const uint32_t first = ref >> 4, count = ref & 15u;
-  if (!root && count > 0) {
-    for (uint32_t k = first; k < first + count; ++k) {
-      glm::vec3 a, b;
-      prim(bvh.order[k], a, b);
-      lo = glm::min(lo, a);
-      hi = glm::max(hi, b);
-    }
-    return;
-  }
-  const gpu::BvhNode& n = bvh.nodes[first];
-  for (int i = 0; i < 4; ++i) {
-    if (n.child[i] == 0) continue;
-    glm::vec3 a, b, box_lo, box_hi;
-    subtree_box(bvh, n.child[i], false, prim, a, b);
-    child_box(n, i, box_lo, box_hi);
-    AG_FUZZ_CHECK(glm::all(glm::lessThanEqual(box_lo, a)) && glm::all(glm::greaterThanEqual(box_hi, b)));
-    lo = glm::min(lo, a);
-    hi = glm::max(hi, b);
-  }
-}
-
 // The hierarchy the shader walks: every sphere in exactly one leaf, every
 // node reached once, children inside the node array, never deeper than the
 // traversal's stack allows, every compressed box holding what is below it.
-void check_bvh(const Bvh& bvh, size_t spheres, const PrimitiveBox& prim, uint32_t leaf_size = gpu::kBvhLeafSize) {
+void check_bvh(const Bvh& bvh, size_t spheres, const test::PrimitiveBox& prim, uint32_t leaf_size = gpu::kBvhLeafSize) {
   AG_FUZZ_CHECK(!bvh.nodes.empty());
   AG_FUZZ_CHECK(bvh.order.size() == spheres);
   auto empty_slot = [&](const gpu::BvhNode& n, int i) { return n.child[i] == 0; };
@@ -125,10 +95,11 @@ void check_bvh(const Bvh& bvh, size_t spheres, const PrimitiveBox& prim, uint32_
   }
   AG_FUZZ_CHECK(in_leaves == spheres);
   for (uint8_t r : reached) AG_FUZZ_CHECK(r);
-  glm::vec3 lo, hi;
-  subtree_box(bvh, 0, true, prim, lo, hi);
+  // A tree, then: its boxes walked (recursively) once it is known to be one.
+  const test::BoxCheck boxes = test::check_boxes(bvh, prim);
+  AG_FUZZ_CHECK(boxes.uncontained.empty() && boxes.primitives == spheres);
   // The root test's box (the primitives' boxes as built: a triangle's padded) holds them all.
-  AG_FUZZ_CHECK(glm::all(glm::lessThanEqual(bvh.lo, lo)) && glm::all(glm::greaterThanEqual(bvh.hi, hi)));
+  AG_FUZZ_CHECK(glm::all(glm::lessThanEqual(bvh.lo, boxes.lo)) && glm::all(glm::greaterThanEqual(bvh.hi, boxes.hi)));
 }
 
 // Mesh objects read no file here (the mesh loaders have a target of their
