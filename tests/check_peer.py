@@ -38,6 +38,26 @@ failures = []
 blocks = evalkit.block_means  # (x, b=8): the means of x's b x b blocks
 
 
+def render_both(scene, path, size, spp, args=()):
+    """Our image and Mitsuba's of one scene file, with each side's wall time; None (a failure noted) if either fails."""
+    ours, peer = os.path.join(work, "a.exr"), os.path.join(work, "m.exr")
+    common = ["--size", size, "--spp", str(spp)] + list(args)
+    t0 = time.time()
+    r = subprocess.run([binary, "render", path] + common + ["--out", ours], stdout=subprocess.DEVNULL,
+                       stderr=subprocess.PIPE, text=True)
+    t1 = time.time()
+    if r.returncode != 0:
+        failures.append("%s: afterglow render failed (%d): %s" % (scene, r.returncode, r.stderr[-500:]))
+        return None
+    r = subprocess.run([sys.executable, os.path.join(root, "tools", "eval", "mitsuba_peer.py"), path] + common +
+                       ["--out", peer], capture_output=True, text=True)
+    t2 = time.time()
+    if r.returncode != 0:
+        failures.append("%s: mitsuba_peer.py failed: %s" % (scene, r.stderr[-500:]))
+        return None
+    return evalkit.read_exr(ours)[0], evalkit.read_exr(peer)[0], t1 - t0, t2 - t1
+
+
 # The cover scene (its metals without fuzz, which Mitsuba has no equivalent for), through our BVH.
 cover = os.path.join(work, "cover-fuzz0.json")
 subprocess.run([sys.executable, os.path.join(root, "tools", "make_cover.py"), "--fuzz-zero", cover], check=True,
@@ -47,15 +67,10 @@ subprocess.run([sys.executable, os.path.join(root, "tools", "make_cover.py"), "-
 for scene, lights, spp in (("paper", "on", 4096), ("paper", "off", 16384), ("paper-tinted", "on", 4096),
                            ("cover-fuzz0", "on", 4096)):
     path = cover if scene == "cover-fuzz0" else os.path.join(root, "scenes", scene + ".json")
-    ours, peer = os.path.join(work, "a.exr"), os.path.join(work, "m.exr")
-    subprocess.run([binary, "render", path, "--size", "48x32", "--spp", str(spp), "--light-sampling", lights,
-                    "--out", ours], check=True, stdout=subprocess.DEVNULL)
-    r = subprocess.run([sys.executable, os.path.join(root, "tools", "eval", "mitsuba_peer.py"), path, "--size", "48x32",
-                        "--spp", str(spp), "--light-sampling", lights, "--out", peer], capture_output=True, text=True)
-    if r.returncode != 0:
-        failures.append("%s: mitsuba_peer.py failed: %s" % (scene, r.stderr[-500:]))
+    both = render_both(scene, path, "48x32", spp, ["--light-sampling", lights])
+    if both is None:
         continue
-    a, m = evalkit.read_exr(ours)[0], evalkit.read_exr(peer)[0]
+    a, m = both[0], both[1]
     whole = float(m.mean() / a.mean())
     ratio = blocks(m) / np.maximum(blocks(a), 1e-6)
     worst = float(np.abs(ratio - 1).max())
@@ -70,24 +85,12 @@ for scene, lights, spp in (("paper", "on", 4096), ("paper", "off", 16384), ("pap
 # about 130 CPU seconds (ours 75-85 and 20-24, Mitsuba 21-24 and 10-11 on an AMD EPYC, family 26, model 2),
 # about 70 s on 2 free cores.
 for scene, size, spp in (("cornell", "100x100", 4096), ("bunny", "160x100", 4096)):
-    path = os.path.join(root, "scenes", scene + ".json")
-    ours, peer = os.path.join(work, "a.exr"), os.path.join(work, "m.exr")
-    t0 = time.time()
-    r = subprocess.run([binary, "render", path, "--size", size, "--spp", str(spp), "--out", ours],
-                       stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    t1 = time.time()
-    if r.returncode != 0:
-        failures.append("%s: afterglow render failed (%d): %s" % (scene, r.returncode, r.stderr[-500:]))
+    both = render_both(scene, os.path.join(root, "scenes", scene + ".json"), size, spp)
+    if both is None:
         continue
-    r = subprocess.run([sys.executable, os.path.join(root, "tools", "eval", "mitsuba_peer.py"), path, "--size", size,
-                        "--spp", str(spp), "--out", peer], capture_output=True, text=True)
-    t2 = time.time()
-    if r.returncode != 0:
-        failures.append("%s: mitsuba_peer.py failed: %s" % (scene, r.stderr[-500:]))
-        continue
-    whole, worst = evalkit.peer_agreement(evalkit.read_exr(ours)[0], evalkit.read_exr(peer)[0], b=20)
+    whole, worst = evalkit.peer_agreement(both[0], both[1], b=20)
     print("check_peer: %s, %s, %d spp: whole image %.4f, worst 20x20 block off by %.2f %% (ours %.1f s, "
-          "Mitsuba %.1f s)" % (scene, size, spp, whole, 100 * worst, t1 - t0, t2 - t1))
+          "Mitsuba %.1f s)" % (scene, size, spp, whole, 100 * worst, both[2], both[3]))
     if abs(whole - 1) > 0.005 or worst > 0.025:
         failures.append("%s: whole %.4f, worst 20x20 block %.3f" % (scene, whole, worst))
 
