@@ -8,6 +8,7 @@
 // plain mean of its S + k samples and a count of 1 + k / S frames, so the next
 // frames' running mean goes on from there.
 #extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_control_flow_attributes : require
 
 #include "shared.h"
 #include "random.glsl"

@@ -4,6 +4,7 @@
 // lights that end the path. Writes the mean colour of the pixel's samples and
 // the distance to the first hit of sample 0's camera ray (+inf for the sky).
 #extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_control_flow_attributes : require
 
 #include "shared.h"
 #include "random.glsl"

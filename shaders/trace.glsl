@@ -320,9 +320,12 @@ bool closest_hit(vec3 o, vec3 d, out Hit h) {
     }
   }
   // A mesh's triangles: few in the block, unrolled; else through their BVH (in either layout, shared.h).
+  // Unrolled by request: NIR leaves a loop of 32 such tests rolled, and then
+  // llvmpipe gathers each triangle's words lane by lane (2.3x on the Cornell
+  // box, docs/performance.md "Meshes"); unrolled, each is a constant offset.
   if (has(kFeatureMesh) && kBlockTriangles > 0u) {
     TriRay tr = tri_ray(d);
-    for (uint i = 0u; i < kBlockTriangles; ++i) {
+    [[unroll]] for (uint i = 0u; i < kBlockTriangles; ++i) {
       vec2 b;
       float t = intersect_triangle(o, tr, scene.triangles[i].p0.xyz, scene.triangles[i].p1.xyz,
                                    scene.triangles[i].p2.xyz, h.t, b);
@@ -403,7 +406,7 @@ bool light_visible(vec3 o, vec3 d, uint li, float dist) {
   }
   if (has(kFeatureMesh) && kBlockTriangles > 0u) {
     TriRay tr = tri_ray(d);
-    for (uint i = 0u; i < kBlockTriangles; ++i) {
+    [[unroll]] for (uint i = 0u; i < kBlockTriangles; ++i) {  // as in closest_hit
       vec2 b;
       if (intersect_triangle(o, tr, scene.triangles[i].p0.xyz, scene.triangles[i].p1.xyz, scene.triangles[i].p2.xyz,
                              t_light, b) != kInfinity)
