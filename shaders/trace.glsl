@@ -307,7 +307,7 @@ bool closest_hit(vec3 o, vec3 d, out Hit h) {
     // The winner's material once, not at every hit on the way.
     if (best_object != 0u) best_material = sphere_material(best_object - 1u);
   } else {
-    for (uint i = 0u; i < kSphereCount; ++i) {
+    [[unroll]] for (uint i = 0u; i < kSphereCount; ++i) {
       vec4 cr = scene.spheres[i].center_radius;
       uint material = scene.spheres[i].material;
       float t = intersect_sphere(o, d, cr.xyz, cr.w, 0.0, h.t);
@@ -338,7 +338,7 @@ bool closest_hit(vec3 o, vec3 d, out Hit h) {
   } else if (has(kFeatureMesh)) {
     closest_bvh(kPrimTriangle, o, d, h.t, best_cr, best_object);
   }
-  for (uint i = 0u; i < kPlaneCount; ++i) {
+  [[unroll]] for (uint i = 0u; i < kPlaneCount; ++i) {
     vec4 nd = scene.planes[i].normal_offset;
     uint material = scene.planes[i].material;
     float t = intersect_plane(o, d, nd.xyz, nd.w, 0.0, h.t);
@@ -392,14 +392,14 @@ bool light_visible(vec3 o, vec3 d, uint li, float dist) {
     t_light = intersect_sphere(o, d, l.center_radius.xyz, l.center_radius.w, 0.0, kInfinity);
     if (t_light == kInfinity) return false;
   }
-  for (uint i = 0u; i < kPlaneCount; ++i) {
+  [[unroll]] for (uint i = 0u; i < kPlaneCount; ++i) {
     vec4 nd = scene.planes[i].normal_offset;
     if (intersect_plane(o, d, nd.xyz, nd.w, 0.0, t_light) != kInfinity) return false;
   }
   if (kLargeScene) {
     if (kSphereCount > 0u && blocks_bvh(kPrimSphere, o, d, t_light)) return false;
   } else {
-    for (uint i = 0u; i < kSphereCount; ++i) {
+    [[unroll]] for (uint i = 0u; i < kSphereCount; ++i) {
       vec4 cr = scene.spheres[i].center_radius;
       if (intersect_sphere(o, d, cr.xyz, cr.w, 0.0, t_light) != kInfinity) return false;
     }

@@ -212,6 +212,15 @@ TEST(Bvh, AutoLayoutFollowsTheScenesSize) {
   EXPECT_GT(cover.materials.size(), gpu::kMaxMaterials);
   EXPECT_TRUE(uses_bvh(cover, SceneLayout::kAuto));
   EXPECT_THROW(uses_bvh(cover, SceneLayout::kBlock), InputError);
+  // Fields that fit the block (the light is a sphere too): below the switch
+  // point the block, from it the BVH.
+  const Scene below = parse_scene(sphere_field_json(kBvhSwitchSpheres - 2, 3, 8, 1), "below.json");
+  const Scene at = parse_scene(sphere_field_json(kBvhSwitchSpheres - 1, 3, 8, 1), "at.json");
+  ASSERT_EQ(below.spheres.size(), kBvhSwitchSpheres - 1);
+  ASSERT_EQ(at.spheres.size(), kBvhSwitchSpheres);
+  ASSERT_LE(at.spheres.size(), gpu::kMaxSpheres);
+  EXPECT_FALSE(uses_bvh(below, SceneLayout::kAuto)) << below.spheres.size() << " spheres";
+  EXPECT_TRUE(uses_bvh(at, SceneLayout::kAuto)) << at.spheres.size() << " spheres";
 }
 
 // 64 lights (four times the uniform block's): light sampling and the

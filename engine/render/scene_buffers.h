@@ -37,8 +37,9 @@ struct SceneBuffers {
   uint64_t bytes = 0;  // the scene's buffers, in all
 };
 
-// Spheres from which auto takes the BVH (docs/performance.md, "Scenes of any size").
-inline constexpr uint32_t kBvhSwitchSpheres = 13;
+// Spheres from which auto takes the BVH (docs/performance.md, "Scenes of any size"): the
+// block's unrolled loop is faster below, even with 63 spheres, and the two tie at 64.
+inline constexpr uint32_t kBvhSwitchSpheres = 64;
 
 // Whether the scene takes the large layout: it does not fit the block, or
 // layout says so, or (auto) it has at least kBvhSwitchSpheres spheres.
