@@ -373,7 +373,7 @@ struct Material {
   float ior;             // dielectric index of refraction (outside medium is vacuum, 1)
   float fuzz;            // metal roughness radius
   uint flags;
-  uint pad0;
+  uint light;            // an emitter's: the light it is (every light has an emissive material of its own)
 };
 
 // A light, for light sampling: a sphere (it is also one of the spheres), or
@@ -388,6 +388,8 @@ struct Light {
   uint material;       // its emissive material, its own: a shadow ray or a path reaching it hits this material
   uint kind;           // kLightSphere or kLightMesh
   uint first, count;   // kLightMesh: its triangles in the Emitter array
+  float cdf;           // the probabilities summed in light order up to and including this one (float sums)
+  uint pad0, pad1, pad2;
 };
 
 // A triangle of a mesh light: its corner p0 and edges e1 = p1 - p0, e2 = p2 -
@@ -514,7 +516,7 @@ static_assert(offsetof(SceneUniforms, addresses) % 16 == 0);  // std140: a struc
 static_assert(sizeof(Plane) == 32);
 static_assert(sizeof(Material) == 96);
 static_assert(sizeof(FrameUniforms) == 128 + 17 * 16);
-static_assert(sizeof(Light) == 48);
+static_assert(sizeof(Light) == 64);
 static_assert(sizeof(SceneUniforms) <= 16384);
 }  // namespace ag::gpu
 #undef AG_CONST

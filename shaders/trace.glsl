@@ -487,16 +487,30 @@ LightSample sample_mesh_light(vec3 p, Light l, inout uint rng) {
   return ls;
 }
 
+// The light that u in [0, 1) chooses by power: the first whose CDF (shared.h
+// Light) exceeds u, the last where rounding left the sum short of 1; a light
+// of probability 0 is never chosen. Up to the block's 16 lights a count over
+// them all, unrolled (constant offsets); more (up to 256 in a large scene) a
+// binary search: eight loads where a loop over every light would gather each
+// one lane by lane (5x the raytrace stage of a scene of 250 lights).
+uint choose_light(float u) {
+  if (kLightCount <= kMaxLights) {
+    uint n = 0u;
+    [[unroll]] for (uint i = 0u; i + 1u < kLightCount; ++i) n += u >= light_at(i).cdf ? 1u : 0u;
+    return n;
+  }
+  uint lo = 0u, hi = kLightCount - 1u;  // the answer is in [lo, hi]
+  while (lo < hi) {
+    uint mid = (lo + hi) / 2u;
+    if (u < light_at(mid).cdf) hi = mid;
+    else lo = mid + 1u;
+  }
+  return lo;
+}
+
 LightSample sample_light(vec3 p, inout uint rng) {
   LightSample ls;
-  float u = rng_next(rng);
-  float acc = 0.0;
-  ls.light = kLightCount - 1u;
-  for (uint i = 0u; i < kLightCount; ++i) {
-    float prob = light_at(i).radiance_prob.a;
-    if (u >= acc && u < acc + prob) ls.light = i;
-    acc += prob;
-  }
+  ls.light = choose_light(rng_next(rng));
   Light l = light_at(ls.light);
   if (has(kFeatureMesh) && l.kind == kLightMesh) {
     uint chosen = ls.light;
@@ -567,12 +581,7 @@ vec3 trace_path(vec3 o, vec3 d, inout uint rng, out Hit first, out bool first_va
       // After a diffuse vertex light sampling could have found this light too:
       // weight by MIS. After the camera or a specular vertex: in full.
       float w = 1.0;
-      if (nee && prev_diffuse) {
-        uint li = 0u;
-        for (uint i = 0u; i < kLightCount; ++i)
-          if (light_at(i).material == h.material) li = i;
-        w = power_heuristic(prev_pdf, light_pdf(prev_p, li, d, h));
-      }
+      if (nee && prev_diffuse) w = power_heuristic(prev_pdf, light_pdf(prev_p, m.light, d, h));
       radiance += throughput * m.emission.rgb * w;
       break;
     }

@@ -223,19 +223,32 @@ TEST(Bvh, AutoLayoutFollowsTheScenesSize) {
   EXPECT_TRUE(uses_bvh(at, SceneLayout::kAuto)) << at.spheres.size() << " spheres";
 }
 
-// 64 lights (four times the uniform block's): light sampling and the
-// paper's tracer estimate the same image.
+// 64 lights (four times the uniform block's, so the shader's binary search
+// chooses among them): light sampling and the paper's tracer estimate the
+// same image, as a whole and block by block (the lights lie at random over
+// the field, so a search that chose some lights too often would show as
+// regions too bright and others too dark, even where the whole image's mean
+// held).
 TEST(Bvh, SixtyFourLightsSampledAsTheyShine) {
   Scene scene = parse_scene(sphere_field_json(40, 5, 8, 64), "lights.json");
-  double mean[2];
+  constexpr int kW = 32, kH = 18, kBx = 4, kBy = 3;  // 8x6-pixel blocks
+  double mean[2], block[2][kBx * kBy];
   for (int ls = 0; ls < 2; ++ls) {
-    RenderSettings s = make_settings(32, 18, 2048, 8);
+    RenderSettings s = make_settings(kW, kH, 2048, 8);
     s.light_sampling = ls == 1;
     FrameImages img = render_frame(scene, s);
     mean[ls] = 0;
-    for (int c = 0; c < 3; ++c) mean[ls] += mean_channel(img, c, 0, 0, 32, 18) / 3;
+    for (int c = 0; c < 3; ++c) mean[ls] += mean_channel(img, c, 0, 0, kW, kH) / 3;
+    for (int b = 0; b < kBx * kBy; ++b) {
+      const int x = (b % kBx) * (kW / kBx), y = (b / kBx) * (kH / kBy);
+      block[ls][b] = 0;
+      for (int c = 0; c < 3; ++c) block[ls][b] += mean_channel(img, c, x, y, x + kW / kBx, y + kH / kBy) / 3;
+    }
   }
   EXPECT_NEAR(mean[1] / mean[0], 1.0, 0.03) << "with light sampling " << mean[1] << ", without " << mean[0];
+  for (int b = 0; b < kBx * kBy; ++b)
+    EXPECT_NEAR(block[1][b] / block[0][b], 1.0, 0.03) << "block " << b << ": with light sampling " << block[1][b]
+                                                      << ", without " << block[0][b];
 }
 
 // The cover scene renders: finite, the sky where no sphere is, and the

@@ -66,5 +66,29 @@ TEST(LightSampling, LambertianPlaneMatchesTheAnalyticIrradianceOfASphere) {
   EXPECT_NEAR(mean_channel(off, 0, 0, 0, 16, 16) / expected, 1.0, 0.01);
 }
 
+// Two lights of unequal size over the same plane: E = pi L (r/d)^2 cos(theta)
+// for each, theta between the normal and the sphere's centre (both wholly
+// above the horizon). Light 0 is small and far, light 1 large and near (a
+// third of the sky), so BSDF samples find light 1 as often as light sampling
+// does, and a path that hits it must be weighted by light 1's density (the
+// MIS weight of the light it hit): weighted by light 0's, a part of it is lost.
+TEST(LightSampling, TwoLightsOfUnequalSizeMatchTheirAnalyticIrradiance) {
+  const std::string json = R"({
+    "camera": {"position": [0, 0.5, 0], "look_at": [0, 0, 0], "up": [0, 0, -1], "vfov": 2},
+    "materials": {"ground": {"diffuse": {"albedo": [0.8, 0.8, 0.8]}}},
+    "objects": [{"type": "plane", "normal": [0, 1, 0], "offset": 0, "material": "ground"}],
+    "lights": [{"type": "sphere", "center": [0, 2, 0], "radius": 0.1, "radiance": [40, 40, 40]},
+               {"type": "sphere", "center": [1, 1, 0], "radius": 0.95, "radiance": [0.5, 0.5, 0.5]}],
+    "sky": {"type": "constant", "radiance": [0, 0, 0]}
+  })";
+  Scene scene = parse_scene(json, "two-lights-analytic.json");
+  const double d1 = std::sqrt(2.0), cos1 = 1.0 / d1;
+  const double expected = 0.8 * (40.0 * (0.1 / 2.0) * (0.1 / 2.0) + 0.5 * (0.95 / d1) * (0.95 / d1) * cos1);
+  FrameImages on = converged(scene, 16, 16, 256, true);
+  EXPECT_NEAR(mean_channel(on, 0, 0, 0, 16, 16) / expected, 1.0, 0.01);
+  FrameImages off = converged(scene, 16, 16, 8192, false);
+  EXPECT_NEAR(mean_channel(off, 0, 0, 0, 16, 16) / expected, 1.0, 0.01);
+}
+
 }  // namespace
 }  // namespace ag::test

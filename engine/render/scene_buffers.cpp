@@ -15,7 +15,8 @@
 namespace ag {
 namespace {
 
-gpu::Material to_gpu(const Material& m) {
+// light: the light an emitter is (Lights::material_light), else anything.
+gpu::Material to_gpu(const Material& m, uint32_t light) {
   gpu::Material g{};
   g.diffuse_albedo = glm::vec4(m.diffuse_albedo, m.w_diffuse);
   g.checker_albedo = glm::vec4(m.checker_albedo, m.checker_size);
@@ -25,6 +26,7 @@ gpu::Material to_gpu(const Material& m) {
   g.ior = m.ior;
   g.fuzz = m.fuzz;
   g.flags = (m.checker ? gpu::kMatChecker : 0u) | (m.emissive ? gpu::kMatEmissive : 0u);
+  g.light = light;
   return g;
 }
 
@@ -37,7 +39,8 @@ float luminance(glm::vec3 c) { return 0.2126f * c.r + 0.7152f * c.g + 0.0722f * 
 // (the loader makes the copies), so a material names one light.
 struct Lights {
   std::vector<gpu::Light> lights;
-  std::vector<gpu::Emitter> emitters;  // the mesh lights' triangles, light by light
+  std::vector<gpu::Emitter> emitters;       // the mesh lights' triangles, light by light
+  std::vector<uint32_t> material_light;     // by material: the light whose material it is, else 0
 };
 
 Lights lights_of(const Scene& scene) {
@@ -47,7 +50,7 @@ Lights lights_of(const Scene& scene) {
     const Material& m = scene.materials[sp.material];
     if (!m.emissive) continue;
     out.lights.push_back({glm::vec4(sp.center, sp.radius), glm::vec4(m.emission, 0.0f), sp.material,
-                          gpu::kLightSphere, 0, 0});
+                          gpu::kLightSphere, 0, 0, 0.0f, 0, 0, 0});
     power.push_back(double(luminance(m.emission)) * 4.0 * M_PI * double(sp.radius) * double(sp.radius));
   }
   // Mesh lights: the emissive triangles grouped by material, in scene order.
@@ -68,13 +71,21 @@ Lights lights_of(const Scene& scene) {
     for (uint32_t k = first; k < out.emitters.size(); ++k)
       out.emitters[k].p0_cdf.w = k + 1 == out.emitters.size() ? 1.0f : float(out.emitters[k].p0_cdf.w / area);
     out.lights.push_back({glm::vec4(0.0f, 0.0f, 0.0f, float(area)), glm::vec4(m.emission, 0.0f), mat,
-                          gpu::kLightMesh, first, uint32_t(out.emitters.size()) - first});
+                          gpu::kLightMesh, first, uint32_t(out.emitters.size()) - first, 0.0f, 0, 0, 0});
     power.push_back(double(luminance(m.emission)) * area);
   }
   double total = 0;
   for (double p : power) total += p;
-  for (size_t i = 0; i < out.lights.size(); ++i)
+  // The CDF the shader searches (sample_light): float sums in light order, as
+  // a running sum over the lights in the shader would make them.
+  float cdf = 0.0f;
+  out.material_light.assign(scene.materials.size(), 0u);
+  for (size_t i = 0; i < out.lights.size(); ++i) {
     out.lights[i].radiance_prob.a = total > 0 ? float(power[i] / total) : 1.0f / float(out.lights.size());
+    cdf += out.lights[i].radiance_prob.a;
+    out.lights[i].cdf = cdf;
+    out.material_light[out.lights[i].material] = uint32_t(i);
+  }
   return out;
 }
 
@@ -198,7 +209,8 @@ void fill_scene_buffers(const vk::Context& ctx, const Scene& scene, SceneLayout 
       const auto& sp = scene.spheres[i];
       block->spheres[i] = {glm::vec4(sp.center, sp.radius), sp.material, 0, 0, 0};
     }
-    for (size_t i = 0; i < scene.materials.size(); ++i) block->materials[i] = to_gpu(scene.materials[i]);
+    for (size_t i = 0; i < scene.materials.size(); ++i)
+      block->materials[i] = to_gpu(scene.materials[i], lit.material_light[i]);
     for (size_t i = 0; i < lights.size(); ++i) block->lights[i] = lights[i];
     return;
   }
@@ -211,7 +223,7 @@ void fill_scene_buffers(const vk::Context& ctx, const Scene& scene, SceneLayout 
     spheres[k] = {glm::vec4(sp.center, sp.radius), sp.material, 0, 0, 0};
   }
   std::vector<gpu::Material> materials;
-  for (const auto& m : scene.materials) materials.push_back(to_gpu(m));
+  for (size_t i = 0; i < scene.materials.size(); ++i) materials.push_back(to_gpu(scene.materials[i], lit.material_light[i]));
   b.spheres = upload(ctx, spheres, b.bytes, "the scene's spheres");
   b.materials = upload(ctx, materials, b.bytes, "the scene's materials");
   b.lights = upload(ctx, lights, b.bytes, "the scene's lights");
