@@ -15,6 +15,7 @@ camera is a pinhole. Its 50 bounces are our 8 segments.
     python3 tools/make_cover.py scenes/cover.json
     python3 tools/make_cover.py --fuzz-zero out/cover-fuzz0.json   # for Mitsuba, which has no fuzz
     python3 tools/make_cover.py --field 100000 out/field.json      # 10^5 small spheres, for the BVH
+    python3 tools/make_cover.py --field 64 --lights 256 out/lights.json   # and 256 small lights over them
 """
 import argparse
 import json
@@ -81,26 +82,41 @@ def field(rng, n):
             "render": {"width": 1280, "height": 720, "spp": 1, "max_depth": 8}}
 
 
+def add_lights(rng, scene, n):
+    """n small sphere lights at random over the scene, 3 to 5 above the ground, of one total power."""
+    side = 20.0
+    scene["lights"] = [{"type": "sphere", "center": [round((rng.random() - 0.5) * side, 4), round(3 + 2 * rng.random(), 4),
+                                                     round((rng.random() - 0.5) * side, 4)],
+                        "radius": 0.1, "radiance": [round(4000.0 / n, 4)] * 3} for _ in range(n)]
+    scene["description"] += " With %d small lights (--lights %d)." % (n, n)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("out")
     ap.add_argument("--seed", type=int, default=2020)
     ap.add_argument("--fuzz-zero", action="store_true", help="metals without fuzz (Mitsuba has no equivalent)")
     ap.add_argument("--field", type=int, default=0, metavar="N", help="instead, N small spheres on the ground")
+    ap.add_argument("--lights", type=int, default=0, metavar="N", help="N small sphere lights over the scene (at most 256)")
     a = ap.parse_args()
     rng = random.Random(a.seed)
     scene = field(rng, a.field) if a.field else cover(rng, a.fuzz_zero)
+    if a.lights:
+        add_lights(rng, scene, a.lights)
     # A material and an object per line: diffable, and readable at this size.
     mats = ",\n".join("    %s: %s" % (json.dumps(k), json.dumps(v)) for k, v in scene["materials"].items())
     objs = ",\n".join("    " + json.dumps(o) for o in scene["objects"])
-    text = ('{\n  "description": %s,\n  "camera": %s,\n  "materials": {\n%s\n  },\n  "objects": [\n%s\n  ],\n'
+    lights = "".join(',\n  "lights": [\n%s\n  ]' % ",\n".join("    " + json.dumps(l) for l in scene["lights"])
+                     for _ in [0] if scene.get("lights"))
+    text = ('{\n  "description": %s,\n  "camera": %s,\n  "materials": {\n%s\n  },\n  "objects": [\n%s\n  ]%s,\n'
             '  "sky": %s,\n  "render": %s\n}\n' % (json.dumps(scene["description"]), json.dumps(scene["camera"]), mats,
-                                                  objs, json.dumps(scene["sky"]), json.dumps(scene["render"])))
+                                                  objs, lights, json.dumps(scene["sky"]), json.dumps(scene["render"])))
     tmp = a.out + ".tmp"
     with open(tmp, "w") as f:
         f.write(text)
     os.replace(tmp, a.out)
-    print("%s: %d spheres, %d materials" % (a.out, len(scene["objects"]), len(scene["materials"])), file=sys.stderr)
+    print("%s: %d spheres, %d materials, %d lights" % (a.out, len(scene["objects"]), len(scene["materials"]),
+                                                       len(scene.get("lights", []))), file=sys.stderr)
 
 
 if __name__ == "__main__":
