@@ -307,6 +307,11 @@ bool closest_hit(vec3 o, vec3 d, out Hit h) {
     // The winner's material once, not at every hit on the way.
     if (best_object != 0u) best_material = sphere_material(best_object - 1u);
   } else {
+    // The block's loops (spheres, triangles, planes, here and in
+    // light_visible) are unrolled by request: NIR leaves a long one a loop,
+    // whose loads llvmpipe then gathers lane by lane; unrolled, each test
+    // reads constant offsets (the block past 12 spheres about 2x, the Cornell
+    // box's 32 triangles 2.46x: docs/performance.md "Scenes of any size").
     [[unroll]] for (uint i = 0u; i < kSphereCount; ++i) {
       vec4 cr = scene.spheres[i].center_radius;
       uint material = scene.spheres[i].material;
@@ -320,9 +325,6 @@ bool closest_hit(vec3 o, vec3 d, out Hit h) {
     }
   }
   // A mesh's triangles: few in the block, unrolled; else through their BVH (in either layout, shared.h).
-  // Unrolled by request: NIR leaves a loop of 32 such tests rolled, and then
-  // llvmpipe gathers each triangle's words lane by lane (2.3x on the Cornell
-  // box, docs/performance.md "Meshes"); unrolled, each is a constant offset.
   if (has(kFeatureMesh) && kBlockTriangles > 0u) {
     TriRay tr = tri_ray(d);
     [[unroll]] for (uint i = 0u; i < kBlockTriangles; ++i) {
@@ -406,7 +408,7 @@ bool light_visible(vec3 o, vec3 d, uint li, float dist) {
   }
   if (has(kFeatureMesh) && kBlockTriangles > 0u) {
     TriRay tr = tri_ray(d);
-    [[unroll]] for (uint i = 0u; i < kBlockTriangles; ++i) {  // as in closest_hit
+    [[unroll]] for (uint i = 0u; i < kBlockTriangles; ++i) {
       vec2 b;
       if (intersect_triangle(o, tr, scene.triangles[i].p0.xyz, scene.triangles[i].p1.xyz, scene.triangles[i].p2.xyz,
                              t_light, b) != kInfinity)
@@ -491,8 +493,8 @@ LightSample sample_mesh_light(vec3 p, Light l, inout uint rng) {
 // Light) exceeds u, the last where rounding left the sum short of 1; a light
 // of probability 0 is never chosen. Up to the block's 16 lights a count over
 // them all, unrolled (constant offsets); more (up to 256 in a large scene) a
-// binary search: eight loads where a loop over every light would gather each
-// one lane by lane (5x the raytrace stage of a scene of 250 lights).
+// binary search: eight loads where a loop over every light gathered each one
+// lane by lane (a scene of 256 lights 1.88x: docs/performance.md "Many lights").
 uint choose_light(float u) {
   if (kLightCount <= kMaxLights) {
     uint n = 0u;
