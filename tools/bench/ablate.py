@@ -130,10 +130,17 @@ def make_build(exe, name, edit, workdir):
     shader, text, repl, _ = edit
     if shader == "patch":
         patch = os.path.join(ROOT, "tools", "bench", "patches", text)
-        done = subprocess.run(["git", "apply", "--numstat", "--apply", patch], cwd=src, capture_output=True, text=True)
+        # Outside any repository (git apply in a work tree's ignored folder, such as build/, would
+        # skip the paths silently): no repository is looked for above the copy.
+        env = dict(os.environ, GIT_CEILING_DIRECTORIES=os.path.dirname(os.path.abspath(src)))
+        done = subprocess.run(["git", "apply", "--numstat", "--apply", patch], cwd=src, env=env, capture_output=True,
+                              text=True)
         if done.returncode != 0:
             raise SystemExit("ablate: %s: %s does not apply to shaders/: %s" % (name, patch, done.stderr.strip()))
         changed = {os.path.join(src, line.split("\t")[2]) for line in done.stdout.splitlines()}
+        if not changed or any(open(f).read() == open(os.path.join(ROOT, os.path.relpath(f, src))).read()
+                              for f in changed):
+            raise SystemExit("ablate: %s: %s changed nothing in shaders/" % (name, patch))
     else:
         path = os.path.join(src, "shaders", shader)
         code = open(path).read()
