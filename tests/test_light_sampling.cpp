@@ -69,8 +69,9 @@ TEST(LightSampling, LambertianPlaneMatchesTheAnalyticIrradianceOfASphere) {
 // Two lights of unequal size over the same plane: E = pi L (r/d)^2 cos(theta)
 // for each, theta between the normal and the sphere's centre (both wholly
 // above the horizon). Light 0 is small and far, light 1 large and near (a
-// quarter of the sky's solid angle), so BSDF samples find light 1 often, and a path that hits it must be weighted by light 1's density (the
-// MIS weight of the light it hit): weighted by light 0's, a part of it is lost.
+// quarter of the sky's solid angle), so BSDF samples find light 1 often, and
+// a path that hits it must be weighted by light 1's density (the MIS weight
+// of the light it hit): weighted by light 0's, a part of it is lost.
 TEST(LightSampling, TwoLightsOfUnequalSizeMatchTheirAnalyticIrradiance) {
   const std::string json = R"({
     "camera": {"position": [0, 0.5, 0], "look_at": [0, 0, 0], "up": [0, 0, -1], "vfov": 2},
