@@ -15,7 +15,8 @@ fail() { echo "check_bundle: $*" >&2; exit 1; }
 "$root/tools/gpu/bundle.sh" --build "$build" "$work/bundle"
 kib=$(du -sk "$work/bundle" | cut -f1)
 (( kib <= 64 * 1024 )) || fail "the bundle is $kib KiB"
-ls "$work/bundle/lib" | grep -qi -E 'lvp|mesa|nvidia|icd' && fail "a Vulkan driver is in the bundle"
+# grep without -q reads all of ls's output (an early exit would be SIGPIPE, under pipefail a pass).
+if ls "$work/bundle/lib" | grep -i -E 'lvp|mesa|nvidia|icd' > /dev/null; then fail "a Vulkan driver is in the bundle"; fi
 [[ -f "$work/bundle/lib/libvulkan.so.1" ]] || fail "no Vulkan loader in the bundle"
 
 # Resolution with the bundle's folder alone: nothing but glibc and the C++ runtime from the system.

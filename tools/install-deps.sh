@@ -55,7 +55,7 @@ fi
 ((farm)) && packages+=(slurm-wlm munge python3-yaml)
 ((fuzz)) && packages+=(clang-14 libclang-rt-14-dev)
 
-installed() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q "install ok installed"; }
+installed() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep "install ok installed" > /dev/null; }
 
 missing=()
 for p in "${packages[@]}"; do

@@ -28,7 +28,9 @@ mkdir -p "$out"
 # The bundle's libraries only; its C++ runtime where the machine's is older than the build's.
 export LD_LIBRARY_PATH="$dir/lib"
 need=$(sed -n 's/^needs GLIBCXX: //p' "$dir/MANIFEST")
-host_cxx=$(/sbin/ldconfig -p 2>/dev/null | awk '/libstdc\+\+\.so\.6 .*x86-64/ {print $NF; exit}')
+# awk reads to the end: one that exits at the first match can leave ldconfig writing to a closed pipe
+# (SIGPIPE), which pipefail and set -e turn into a silent exit of this script.
+host_cxx=$(/sbin/ldconfig -p 2>/dev/null | awk '/libstdc\+\+\.so\.6 .*x86-64/ && !found {print $NF; found = 1}')
 if [[ -z "$host_cxx" ]] || ! grep -qa "$need" "$host_cxx"; then
   LD_LIBRARY_PATH="$dir/lib:$dir/lib/cxx"
 fi

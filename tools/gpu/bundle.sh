@@ -57,7 +57,7 @@ need_glibc() {  # the newest GLIBC_ symbol version the files ask for
 {
   echo "afterglow bundle"
   echo "commit: $(git -C "$root" rev-parse --short HEAD 2>/dev/null || echo unknown)"
-  echo "built on: $(. /etc/os-release && echo "$PRETTY_NAME"), glibc $(ldd --version | head -1 | grep -o '[0-9.]*$')"
+  echo "built on: $(. /etc/os-release && echo "$PRETTY_NAME"), glibc $(ldd --version | sed -n '1s/.* \([0-9.]*\)$/\1/p')"
   echo "needs glibc: $(need_glibc "$tmp/afterglow" "$tmp"/lib/*.so*) (with the machine's C++ runtime), $(need_glibc "$tmp/afterglow" "$tmp"/lib/*.so* "$tmp"/lib/cxx/*) (with lib/cxx)"
   echo "needs GLIBCXX: $(objdump -T "$tmp/afterglow" "$tmp"/lib/*.so* | grep -o 'GLIBCXX_[0-9.]*' | sort -V | tail -1)"
   echo "libraries: $(cd "$tmp/lib" && ls *.so* | tr '\n' ' ')"
