@@ -18,11 +18,15 @@ UVec4Array aux_buffer() { return UVec4Array(pc.guide_aux.zw); }
 Vec4Array src_buffer() { return Vec4Array(pc.src_dst.xy); }
 Vec4Array dst_buffer() { return Vec4Array(pc.src_dst.zw); }
 Vec4Array denoised_buffer() { return Vec4Array(pc.denoised.xy); }
+// The geometry and aux of the a-trous passes' grid (the image's, or the coarse grid's).
+Vec4Array grid_geometry_buffer() { return Vec4Array(pc.grid.xy); }
+UVec4Array grid_aux_buffer() { return UVec4Array(pc.grid.zw); }
 
 const vec3 kLuma = vec3(0.2126, 0.7152, 0.0722);  // Rec. 709, as accumulate's moment
 float luma(vec3 c) { return dot(c, kLuma); }
 bool is_sky(float t) { return floatBitsToUint(t) == 0x7f800000u; }  // +infinity
 uint pixel_index(ivec2 p) { return uint(p.y) * u.width + uint(p.x); }
+uint grid_index(ivec2 p) { return uint(p.y) * pc.width + uint(p.x); }  // on the pass's grid
 
 // What the variance of a history's mean is, as a fraction of its samples'
 // variance: 1/n for the running mean of n frames, alpha / (2 - alpha) for a

@@ -9,6 +9,8 @@
 // weights), for the next pass's test. The last pass multiplies the albedo back
 // and writes the output; with kSpecDnFeedback the first pass's output also
 // replaces the colour history (SVGF's choice, measured in docs/denoise.md).
+// At half resolution the passes filter the coarse grid of 2x2 blocks (its
+// size in the push constants) and none is the last: denoise_up.comp is.
 //
 // An invocation filters a quad of four pixels step apart, whose taps make a
 // 4x4 grid at that spacing: 16 loads for four pixels instead of 36. On
@@ -38,7 +40,7 @@ float normal_weight(float c) {
 }
 
 void main() {
-  ivec2 size = ivec2(u.width, u.height);
+  ivec2 size = ivec2(pc.width, pc.height);  // the grid filtered
   int step = int(pc.step);
   // Quads: blocks of 2 step x 2 step pixels hold step x step quads each; quad
   // (qx, qy) is the block's phase (qx % step, qy % step), its pixels that
@@ -54,10 +56,10 @@ void main() {
   [[unroll]] for (int q = 0; q < 4; ++q) {
     ivec2 p = base + step * ivec2(q & 1, q >> 1);
     ok[q] = all(lessThan(p, size)) ? 1.0 : 0.0;
-    uint i = pixel_index(min(p, size - 1));
+    uint i = grid_index(min(p, size - 1));
     vec4 centre = src_buffer().v[i];
-    vec4 geo = geometry_buffer().v[i];
-    vec2 g = unpackHalf2x16(aux_buffer().v[i].x) * (pc.params.z * float(step));
+    vec4 geo = grid_geometry_buffer().v[i];
+    vec2 g = unpackHalf2x16(grid_aux_buffer().v[i].x) * (pc.params.z * float(step));
     l_c[q] = luma(centre.rgb);
     // Where the variance is 0 only the same luminance passes (a constant
     // region, or the centre alone).
@@ -78,9 +80,9 @@ void main() {
     int tx = k & 3, ty = k >> 2;
     ivec2 t_xy = base + step * ivec2(tx - 1, ty - 1);
     bool inside = all(greaterThanEqual(t_xy, ivec2(0))) && all(lessThan(t_xy, size));
-    uint j = pixel_index(clamp(t_xy, ivec2(0), size - 1));
+    uint j = grid_index(clamp(t_xy, ivec2(0), size - 1));
     vec4 t = src_buffer().v[j];
-    vec4 geo = geometry_buffer().v[j];
+    vec4 geo = grid_geometry_buffer().v[j];
     float l_t = luma(t.rgb);
     [[unroll]] for (int q = 0; q < 4; ++q) {
       int cx = tx - (q & 1), cy = ty - (q >> 1);  // the tap's place in centre q's 3x3
@@ -102,10 +104,10 @@ void main() {
   [[unroll]] for (int q = 0; q < 4; ++q) {
     if (ok[q] == 0.0) continue;
     ivec2 p = base + step * ivec2(q & 1, q >> 1);
-    uint i = pixel_index(p);
+    uint i = grid_index(p);
     vec3 illum = vec3(sum_r[q], sum_g[q], sum_b[q]) / sum_w[q];
     float var = sum_v[q] / (sum_w[q] * sum_w[q]);
-    uvec4 aux = aux_buffer().v[i];
+    uvec4 aux = aux_buffer().v[i];  // the last pass is on the image's grid
     vec3 albedo = vec3(unpackHalf2x16(aux.y), unpackHalf2x16(aux.z).x);
     if (kLast != 0u) {
       denoised_buffer().v[i].rgb = illum * albedo;

@@ -262,15 +262,24 @@ AG_CONST kDenoiseMaxPasses = 8u;
 AG_CONST kDenoisePixelsPerInvocation = 4u;  // a row of pixels an invocation, as accumulate
 // Push constants of every denoise pass: the buffers' addresses (low, high 32 bits).
 struct DenoisePass {
-  uvec4 guide_aux;       // xy the guide (kRtBindingGuide), zw the per-pixel aux (DenoiseAux)
-  uvec4 src_dst;         // xy the illumination read, zw the illumination written (vec4: rgb, a variance)
+  uvec4 guide_aux;       // xy the guide (kRtBindingGuide), zw the per-pixel aux (DenoiseAux), full resolution
+  uvec4 src_dst;         // xy the illumination read, zw the illumination written (vec4: rgb, a variance),
+                         // on the pass's grid
   uvec4 denoised;        // xy the output: rgb the denoised colour (last pass), a the variance (variance pass);
                          // zw the geometry (vec4: xyz the guide's normal, w its depth, unpacked by prepare)
+  uvec4 grid;            // the a-trous passes' geometry (xy) and aux (zw): those above, or at half
+                         // resolution the coarse ones the down pass writes
+  uvec4 half_res;        // at half resolution, for the up pass: xy the coarse illumination the a-trous
+                         // passes started from (the down pass's), zw the full one (the variance pass's)
   uint step;             // the a-trous step, 1 << pass
   uint pass;             // the a-trous pass
-  uint pad0, pad1;
+  uint width, height;    // the pass's grid: the image, or the coarse grid (down and the a-trous passes)
   vec4 params;           // x sigma_luma, y sigma_normal (exponent), z sigma_depth, w the firefly clamp's k (0: off)
 };
+// At half resolution (RenderSettings::denoise_half) the a-trous passes filter
+// a grid of 2x2 blocks: the down pass averages each block's pixels that lie on
+// the surface of its nearest one, and the up pass brings the filtered
+// illumination back to every pixel (docs/denoise.md).
 // Per pixel, written by prepare: x the depth gradient (packHalf2x16: depth per
 // pixel in x and y), y z the albedo the colour was divided by (packHalf2x16:
 // r g, b and the history's length in frames).
@@ -282,7 +291,8 @@ AG_CONST kDnBindingFeatures = 2;   // rgba32f, the history's albedo and luma mom
 AG_CONST kDnBindingLdr = 3;        // rgba8, the displayed image, written by the last a-trous pass with kSpecDnTonemap
 AG_CONST kSpecDnLast = 0;          // a-trous: 1 for the last pass (multiplies the albedo back, writes the output)
 AG_CONST kSpecDnFeedback = 1;      // a-trous: 1 where the first pass's output replaces the colour history
-AG_CONST kSpecDnTonemap = 2;       // a-trous, last pass: 1 to tonemap its output into kDnBindingLdr (no tonemap dispatch)
+AG_CONST kSpecDnTonemap = 2;       // a-trous, last pass, or the up pass: 1 to tonemap the output into kDnBindingLdr
+                                   // (no tonemap dispatch)
 
 // Descriptor set 0 of the tonemap stage.
 AG_CONST kTmBindingFrame = 0;     // uniform FrameUniforms
@@ -506,7 +516,7 @@ struct FrameUniforms {
 #ifdef __cplusplus
 static_assert(sizeof(RaytracePass) == 16);
 static_assert(sizeof(ExtraListHeader) == 32);
-static_assert(sizeof(DenoisePass) == 80);
+static_assert(sizeof(DenoisePass) == 112);
 static_assert(sizeof(Sphere) == 32);
 static_assert(sizeof(BvhNode) == 64);
 static_assert(sizeof(SceneAddresses) == 64);

@@ -300,6 +300,10 @@ TEST_F(Cli, BadDenoiseFlags) {
   expect_bad_input("render " + scene + " --denoise svgf --denoise-sigma-luma 0" + out, {"--denoise-sigma-luma"});
   expect_bad_input("render " + scene + " --denoise svgf --denoise-firefly-k -1" + out, {"--denoise-firefly-k"});
   expect_bad_input("render " + scene + " --denoise svgf --denoise-feedback maybe" + out, {"--denoise-feedback"});
+  expect_bad_input("render " + scene + " --denoise svgf --denoise-resolution quarter" + out,
+                   {"--denoise-resolution", "quarter"});
+  expect_bad_input("render " + scene + " --denoise svgf --denoise-resolution half --denoise-feedback on" + out,
+                   {"--denoise-feedback", "--denoise-resolution"});
   expect_bad_input("bench " + scene + " --accumulate reproject --denoise off,nlm", {"--denoise", "nlm"});
   // A capture's recorded denoise is checked like the flag, naming the file's field.
   std::string cap = write("scene-cap.json", R"({"format": "afterglow-camera-path", "version": 1,

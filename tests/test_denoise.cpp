@@ -1,7 +1,8 @@
 // The denoise stage (docs/denoise.md): its passes on synthetic inputs written
 // straight into the history images and the guide (a constant image, zero
 // variance, steps of depth, normal and albedo, a CPU twin of the passes), and
-// through the renderer (non-finite samples, the output's own bytes).
+// through the renderer (non-finite samples, the output's own bytes); each at full
+// resolution and at half (the a-trous passes on 2x2 blocks, --denoise-resolution).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -56,6 +57,7 @@ class Harness {
     ResourcePlan plan;
     plan.accumulate = true;
     plan.denoise = true;
+    plan.denoise_half = s.denoise_half;
     create_frame_resources(ctx_, res_, w, h, plan, "the denoise test");
     stage_ = create_denoise_stage(ctx_, s);
     VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 4}, {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 12}};
@@ -235,40 +237,116 @@ std::vector<glm::vec3> twin(const Inputs& in, const RenderSettings& s) {
       }
       cur[i] = glm::vec4(il, var);
     }
-  const float kernel[3] = {0.25f, 0.5f, 0.25f};
-  for (uint32_t pass = 0; pass < s.denoise_passes; ++pass) {
-    const int step = 1 << pass;
-    std::vector<glm::vec4> next(n);
-    for (int y = 0; y < h; ++y)
-      for (int x = 0; x < w; ++x) {
-        const size_t i = idx(x, y);
-        const glm::vec4 c = cur[i], gc = geo[i];
-        const glm::vec2 g = grad[i] * (s.denoise_sigma_depth * float(step));
-        const float lc = luma(glm::vec3(c));
-        const float inv_l = 1.0f / (s.denoise_sigma_luma * std::sqrt(std::max(c.a, 0.0f)) + 1e-10f);
-        const float eps = 2e-3f * gc.w;
-        glm::vec3 sum(0.0f);
-        float sum_w = 0, sum_v = 0;
-        for (int cy = 0; cy < 3; ++cy)
-          for (int cx = 0; cx < 3; ++cx) {
-            const int qx = x + (cx - 1) * step, qy = y + (cy - 1) * step;
-            if (qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
-            const glm::vec4 t = cur[idx(qx, qy)], gq = geo[idx(qx, qy)];
-            const float along = std::abs(float(cx - 1) * g.x + float(cy - 1) * g.y);
-            const float e = std::abs(gc.w - gq.w) / (along + eps) + std::abs(lc - luma(glm::vec3(t))) * inv_l;
-            const float cn = std::pow(std::max(0.0f, glm::dot(glm::vec3(gc), glm::vec3(gq))), 128.0f);
-            float wt = (cx == 1 && cy == 1) ? 1.0f : std::exp(-e) * cn;
-            wt *= kernel[cx] * kernel[cy];
-            sum += wt * glm::vec3(t);
-            sum_w += wt;
-            sum_v += wt * wt * t.a;
-          }
-        next[i] = glm::vec4(sum / sum_w, sum_v / (sum_w * sum_w));
-      }
-    cur.swap(next);
+  // The a-trous passes on a gw x gh grid (the image's, or the coarse one).
+  auto atrous = [&](std::vector<glm::vec4> c_in, const std::vector<glm::vec4>& geo_g,
+                    const std::vector<glm::vec2>& grad_g, int gw, int gh) {
+    auto gidx = [&](int x, int y) { return size_t(std::clamp(y, 0, gh - 1)) * gw + size_t(std::clamp(x, 0, gw - 1)); };
+    const float kernel[3] = {0.25f, 0.5f, 0.25f};
+    for (uint32_t pass = 0; pass < s.denoise_passes; ++pass) {
+      const int step = 1 << pass;
+      std::vector<glm::vec4> next(c_in.size());
+      for (int y = 0; y < gh; ++y)
+        for (int x = 0; x < gw; ++x) {
+          const size_t i = gidx(x, y);
+          const glm::vec4 c = c_in[i], gc = geo_g[i];
+          const glm::vec2 g = grad_g[i] * (s.denoise_sigma_depth * float(step));
+          const float lc = luma(glm::vec3(c));
+          const float inv_l = 1.0f / (s.denoise_sigma_luma * std::sqrt(std::max(c.a, 0.0f)) + 1e-10f);
+          const float eps = 2e-3f * gc.w;
+          glm::vec3 sum(0.0f);
+          float sum_w = 0, sum_v = 0;
+          for (int cy = 0; cy < 3; ++cy)
+            for (int cx = 0; cx < 3; ++cx) {
+              const int qx = x + (cx - 1) * step, qy = y + (cy - 1) * step;
+              if (qx < 0 || qy < 0 || qx >= gw || qy >= gh) continue;
+              const glm::vec4 t = c_in[gidx(qx, qy)], gq = geo_g[gidx(qx, qy)];
+              const float along = std::abs(float(cx - 1) * g.x + float(cy - 1) * g.y);
+              const float e = std::abs(gc.w - gq.w) / (along + eps) + std::abs(lc - luma(glm::vec3(t))) * inv_l;
+              const float cn = std::pow(std::max(0.0f, glm::dot(glm::vec3(gc), glm::vec3(gq))), 128.0f);
+              float wt = (cx == 1 && cy == 1) ? 1.0f : std::exp(-e) * cn;
+              wt *= kernel[cx] * kernel[cy];
+              sum += wt * glm::vec3(t);
+              sum_w += wt;
+              sum_v += wt * wt * t.a;
+            }
+          next[i] = glm::vec4(sum / sum_w, sum_v / (sum_w * sum_w));
+        }
+      c_in.swap(next);
+    }
+    return c_in;
+  };
+  if (!s.denoise_half) {
+    const std::vector<glm::vec4> filtered = atrous(cur, geo, grad, w, h);
+    std::vector<glm::vec3> out(n);
+    for (size_t i = 0; i < n; ++i) out[i] = glm::vec3(filtered[i]) * albedo[i];
+    return out;
   }
+  // Half resolution: down (each 2x2 block's pixels on its nearest one's
+  // surface, averaged), the passes on the blocks, up (bilinear over the
+  // coarse pixels of the pixel's surface, plus its own detail by the Wiener gain).
+  const int cw = (w + 1) / 2, ch = (h + 1) / 2;
+  const size_t cn = size_t(cw) * ch;
+  std::vector<glm::vec4> before(cn), cgeo(cn);
+  std::vector<glm::vec2> cgrad(cn);
+  for (int y = 0; y < ch; ++y)
+    for (int x = 0; x < cw; ++x) {
+      size_t px[4];
+      int nearest = 0;
+      for (int k = 0; k < 4; ++k) {
+        px[k] = idx(std::min(2 * x + (k & 1), w - 1), std::min(2 * y + (k >> 1), h - 1));
+        if (k > 0 && geo[px[k]].w < geo[px[nearest]].w) nearest = k;
+      }
+      const glm::vec4 r = geo[px[nearest]];
+      const glm::vec2 g = grad[px[nearest]];
+      glm::vec3 sum(0.0f);
+      float var = 0, count = 0;
+      for (int k = 0; k < 4; ++k) {
+        const glm::vec2 o(float((k & 1) - (nearest & 1)), float((k >> 1) - (nearest >> 1)));
+        const bool same = std::abs(geo[px[k]].w - r.w) <= 2.0f * std::abs(glm::dot(o, g)) + 2e-3f * r.w &&
+                          glm::dot(glm::vec3(geo[px[k]]), glm::vec3(r)) > 0.9f;
+        if (!same && k != nearest) continue;
+        sum += glm::vec3(cur[px[k]]);
+        var += std::max(cur[px[k]].a, 0.0f);
+        count += 1;
+      }
+      const size_t j = size_t(y) * cw + x;
+      before[j] = glm::vec4(sum / count, var / (count * count));
+      cgeo[j] = r;
+      cgrad[j] = glm::vec2(half(2.0f * g.x), half(2.0f * g.y));
+    }
+  const std::vector<glm::vec4> filtered = atrous(before, cgeo, cgrad, cw, ch);
   std::vector<glm::vec3> out(n);
-  for (size_t i = 0; i < n; ++i) out[i] = glm::vec3(cur[i]) * albedo[i];
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const size_t i = idx(x, y);
+      const glm::vec4 own = cur[i], gp = geo[i];
+      const glm::vec2 g = grad[i] * s.denoise_sigma_depth;
+      const glm::vec2 f((float(x) - 0.5f) * 0.5f, (float(y) - 0.5f) * 0.5f);
+      const glm::ivec2 c0(int(std::floor(f.x)), int(std::floor(f.y)));
+      const glm::vec2 t = f - glm::vec2(c0);
+      glm::vec3 sum_f(0.0f), sum_b(0.0f);
+      float sum_w = 0;
+      for (int k = 0; k < 4; ++k) {
+        const glm::ivec2 o(k & 1, k >> 1);
+        const glm::ivec2 c = glm::clamp(c0 + o, glm::ivec2(0), glm::ivec2(cw - 1, ch - 1));
+        const size_t j = size_t(c.y) * cw + c.x;
+        const glm::vec2 d = 2.0f * glm::vec2(c) + 0.5f - glm::vec2(float(x), float(y));
+        const float e = std::abs(gp.w - cgeo[j].w) / (std::abs(glm::dot(d, g)) + 2e-3f * gp.w);
+        const float wt = (o.x == 1 ? t.x : 1.0f - t.x) * (o.y == 1 ? t.y : 1.0f - t.y) * std::exp(-e) *
+                         std::pow(std::max(0.0f, glm::dot(glm::vec3(gp), glm::vec3(cgeo[j]))), 128.0f);
+        sum_f += wt * glm::vec3(filtered[j]);
+        sum_b += wt * glm::vec3(before[j]);
+        sum_w += wt;
+      }
+      glm::vec3 il(own);
+      if (sum_w > 1e-4f) {
+        const glm::vec3 detail = glm::vec3(own) - sum_b / sum_w;
+        const float d2 = luma(detail) * luma(detail), n2 = 25.0f * std::max(own.a, 0.0f);
+        const float gain = d2 + n2 > 0 ? d2 * d2 / (d2 * d2 + n2 * n2) : 1.0f;
+        il = glm::max(sum_f / sum_w + gain * detail, glm::vec3(0.0f));
+      }
+      out[i] = il * albedo[i];
+    }
   return out;
 }
 
@@ -284,8 +362,9 @@ const char* kRenderScene = R"({
     "lights": [{"type": "sphere", "center": [0, 3, 1], "radius": 0.5, "radiance": [20, 20, 20]}],
     "sky": {"type": "constant", "radiance": [0.1, 0.1, 0.1]}})";
 
-RenderSettings denoise_settings(uint32_t passes) {
+RenderSettings denoise_settings(uint32_t passes, bool half = false) {
   RenderSettings s;
+  s.denoise_half = half;
   s.accumulate = gpu::kAccumReproject;
   s.denoise = gpu::kDenoiseSvgf;
   s.denoise_passes = passes;
@@ -335,40 +414,49 @@ TEST(Denoise, ConstantImageStaysConstant) {
     in.colour[i] = c;
     in.albedo[i] = glm::vec3(0.5f);
   }
-  Harness harness(in.w, in.h, denoise_settings(5));
-  for (const glm::vec3& o : harness.run(in))
-    for (int k = 0; k < 3; ++k) ASSERT_NEAR(o[k], c[k], 1e-6f * c[k]);
+  for (bool half : {false, true}) {
+    Harness harness(in.w, in.h, denoise_settings(5, half));
+    for (const glm::vec3& o : harness.run(in))
+      for (int k = 0; k < 3; ++k) ASSERT_NEAR(o[k], c[k], 1e-6f * c[k]) << (half ? "half" : "full") << " resolution";
+  }
 }
 
 TEST(Denoise, ZeroVariancePassesTheInputThrough) {
   // Noisy colours whose history has no variance (the moment is the mean's
   // luma squared): the luminance test lets no neighbour of another luminance in.
-  Inputs in = noisy_inputs(64, 40, 2);
+  Inputs in = noisy_inputs(63, 41, 2);  // odd: the coarse grid's last blocks are partial
   for (size_t i = 0; i < in.colour.size(); ++i) {
     in.albedo[i] = glm::vec3(0.5f, 0.25f, 0.75f);  // exact in half precision
     in.count[i] = 20.0f;
     const float yl = luma(in.colour[i]);
     in.moment[i] = yl * yl;
   }
-  RenderSettings s = denoise_settings(5);
-  s.denoise_firefly_k = 0.0f;
-  Harness harness(in.w, in.h, s);
-  EXPECT_LT(max_rel_diff(harness.run(in), in.colour), 1e-5);
+  for (bool half : {false, true}) {
+    // At half resolution the up pass's detail is all of the pixel's own.
+    RenderSettings s = denoise_settings(5, half);
+    s.denoise_firefly_k = 0.0f;
+    Harness harness(in.w, in.h, s);
+    EXPECT_LT(max_rel_diff(harness.run(in), in.colour), 1e-5) << (half ? "half" : "full") << " resolution";
+  }
 }
 
 TEST(Denoise, StepsOfDepthNormalAndAlbedoStaySteps) {
   // Two constant regions with a wide variance (the luminance test lets
   // everything in): an edge in depth or in normal stops the filter, and an
   // albedo edge over the same illumination is filtered as one region and
-  // multiplied back, so each side keeps its own colour exactly.
+  // multiplied back, so each side keeps its own colour exactly. The edge
+  // runs through the middle of 2x2 blocks: at half resolution such a block
+  // is the nearer (or first) side's, and the up pass gives the other side's
+  // pixel the light of the coarse pixels on its own surface.
   const uint32_t w = 48, h = 32;
-  Harness harness(w, h, denoise_settings(5));
+  for (bool half : {false, true}) {
+  Harness harness(w, h, denoise_settings(5, half));
   for (int kind = 0; kind < 3; ++kind) {
     Inputs in(w, h);
     for (uint32_t y = 0; y < h; ++y)
       for (uint32_t x = 0; x < w; ++x) {
         const size_t i = in.at(x, y);
-        const bool right = x >= w / 2;
+        const bool right = x >= w / 2 + 1;
         in.depth[i] = kind == 0 && right ? 3.0f : 2.0f;
         in.normal[i] = kind == 1 && right ? glm::vec3(1, 0, 0) : glm::vec3(0, 0, 1);
         in.albedo[i] = kind == 2 && right ? glm::vec3(0.125f, 0.25f, 0.0625f) : glm::vec3(0.75f, 0.5f, 0.5f);
@@ -377,7 +465,66 @@ TEST(Denoise, StepsOfDepthNormalAndAlbedoStaySteps) {
         in.moment[i] = 4.0f;  // a variance far above the step's
       }
     const auto out = harness.run(in);
-    EXPECT_LT(max_rel_diff(out, in.colour), 1e-5) << "edge kind " << kind << " (0 depth, 1 normal, 2 albedo)";
+    EXPECT_LT(max_rel_diff(out, in.colour), 1e-5)
+        << "edge kind " << kind << " (0 depth, 1 normal, 2 albedo), " << (half ? "half" : "full") << " resolution";
+  }
+  }
+}
+
+// A sloped surface of one albedo whose true illumination is light (x) and
+// whose pixels' means scatter about it by sigma (a Gaussian), as their
+// histories' moments say (8 frames).
+Inputs scattered_light(uint32_t w, uint32_t h, float sigma, float (*light)(uint32_t x), uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> gauss(0.0f, 1.0f);
+  Inputs in(w, h);
+  for (uint32_t y = 0; y < h; ++y)
+    for (uint32_t x = 0; x < w; ++x) {
+      const size_t i = in.at(x, y);
+      in.depth[i] = 2.0f + float(y) / 64.0f;  // exact in half precision, as the gradient is kept
+      in.count[i] = 8.0f;
+      in.colour[i] = in.albedo[i] * (light(x) + sigma * gauss(rng));
+      // The samples' luma variance that makes the mean's (1/8 of it) sigma^2.
+      const float yl = luma(in.colour[i]), ya = luma(in.albedo[i]);
+      in.moment[i] = yl * yl + 8.0f * sigma * sigma * ya * ya;
+    }
+  return in;
+}
+
+TEST(Denoise, NoiseIsRemovedAtEitherResolution) {
+  // Constant light under noise: both resolutions take most of it away (at
+  // half resolution the up pass's own detail must not bring it back).
+  const uint32_t w = 64, h = 48;
+  const float sigma = 0.2f;
+  const Inputs in = scattered_light(w, h, sigma, [](uint32_t) { return 1.0f; }, 4);
+  for (bool half : {false, true}) {
+    Harness harness(w, h, denoise_settings(4, half));
+    const auto out = harness.run(in);
+    double se = 0;
+    for (size_t i = 0; i < out.size(); ++i) se += std::pow(double(out[i].g) / in.albedo[i].g - 1.0, 2.0);
+    const double mse = se / double(out.size());
+    // Measured: 1/31 of the input's at full resolution, 1/33 at half (1/11
+    // with the up pass's gain at 3 sigma instead of 5, which this catches).
+    EXPECT_LT(mse, sigma * sigma / 16.0) << (half ? "half" : "full") << " resolution";
+  }
+}
+
+TEST(Denoise, AStepOfLightOnOneSurfaceStaysSharp) {
+  // Light that falls from 1 to 0.2 at column 25 (inside a 2x2 block), far
+  // above the noise: neither resolution blurs it across (the luminance test,
+  // and at half resolution the up pass's detail, which stands out of the noise).
+  const uint32_t w = 48, h = 32;
+  const float sigma = 0.01f;
+  auto light = [](uint32_t x) { return x >= 25 ? 0.2f : 1.0f; };
+  const Inputs in = scattered_light(w, h, sigma, light, 5);
+  for (bool half : {false, true}) {
+    Harness harness(w, h, denoise_settings(4, half));
+    const auto out = harness.run(in);
+    for (uint32_t x = 23; x <= 26; ++x) {
+      double mean = 0;
+      for (uint32_t y = 0; y < h; ++y) mean += out[in.at(x, y)].g / in.albedo[in.at(x, y)].g;
+      EXPECT_NEAR(mean / h, light(x), 0.03) << "column " << x << ", " << (half ? "half" : "full") << " resolution";
+    }
   }
 }
 
@@ -385,33 +532,38 @@ TEST(Denoise, PassesMatchTheirCpuTwin) {
   // One a-trous pass and three, with the firefly clamp, on noisy inputs over
   // random surfaces with short and long histories and a corner of sky.
   const Inputs in = noisy_inputs(53, 37, 3);
-  for (uint32_t passes : {1u, 3u}) {
-    RenderSettings s = denoise_settings(passes);
-    s.denoise_firefly_k = 1.0f;
-    Harness harness(in.w, in.h, s);
-    EXPECT_LT(max_rel_diff(harness.run(in), twin(in, s)), 1e-4) << passes << " passes";
-  }
+  for (bool half : {false, true})
+    for (uint32_t passes : {1u, 3u}) {
+      RenderSettings s = denoise_settings(passes, half);
+      s.denoise_firefly_k = 1.0f;
+      Harness harness(in.w, in.h, s);
+      EXPECT_LT(max_rel_diff(harness.run(in), twin(in, s)), 1e-4)
+          << passes << " passes, " << (half ? "half" : "full") << " resolution";
+    }
 }
 
 TEST(Denoise, NonFiniteSamplesReachNeitherTheHistoryNorTheOutput) {
   Scene scene = parse_scene(kRenderScene, "render.json");
-  RenderSettings s = make_settings(64, 36, 1, 8, gpu::kAccumReproject);
-  s.denoise = gpu::kDenoiseSvgf;
-  s.inject_nonfinite = true;
-  size_t checked = 0;
-  render_sequence(scene, s, parse_camera_path("orbit:2"), 8, {1, 4, 7}, [&](uint32_t, const FrameImages& img) {
-    ASSERT_FALSE(img.accumulated.empty());
-    size_t replaced = 0;
-    for (uint32_t m : img.mask) replaced += (m & gpu::kMaskNanReplaced) != 0;
-    EXPECT_GT(replaced, 0u);  // the injection happened
-    for (size_t i = 0; i < img.colour.size(); ++i) {
-      ASSERT_TRUE(std::isfinite(img.colour[i])) << "denoised value " << i;
-      ASSERT_TRUE(std::isfinite(img.accumulated[i])) << "history value " << i;
-    }
-    for (float v : img.variance) ASSERT_TRUE(std::isfinite(v));
-    ++checked;
-  });
-  EXPECT_EQ(checked, 3u);
+  for (bool half : {false, true}) {
+    RenderSettings s = make_settings(64, 36, 1, 8, gpu::kAccumReproject);
+    s.denoise = gpu::kDenoiseSvgf;
+    s.denoise_half = half;
+    s.inject_nonfinite = true;
+    size_t checked = 0;
+    render_sequence(scene, s, parse_camera_path("orbit:2"), 8, {1, 4, 7}, [&](uint32_t, const FrameImages& img) {
+      ASSERT_FALSE(img.accumulated.empty());
+      size_t replaced = 0;
+      for (uint32_t m : img.mask) replaced += (m & gpu::kMaskNanReplaced) != 0;
+      EXPECT_GT(replaced, 0u);  // the injection happened
+      for (size_t i = 0; i < img.colour.size(); ++i) {
+        ASSERT_TRUE(std::isfinite(img.colour[i])) << "denoised value " << i << (half ? ", half resolution" : "");
+        ASSERT_TRUE(std::isfinite(img.accumulated[i])) << "history value " << i;
+      }
+      for (float v : img.variance) ASSERT_TRUE(std::isfinite(v));
+      ++checked;
+    });
+    EXPECT_EQ(checked, 3u);
+  }
 }
 
 TEST(Denoise, OffIsTheAccumulatedColourAndOnChangesIt) {

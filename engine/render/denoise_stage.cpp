@@ -24,21 +24,31 @@ DenoiseStage create_denoise_stage(const vk::Context& ctx, const RenderSettings& 
   DenoiseStage st;
   st.passes = s.denoise_passes;
   st.feedback = s.denoise_feedback;
+  st.half = s.denoise_half;
   st.tonemap = s.tonemap && s.fuse_tonemap;
   st.params = {s.denoise_sigma_luma, s.denoise_sigma_normal, s.denoise_sigma_depth, s.denoise_firefly_k};
   const uint32_t push = sizeof(gpu::DenoisePass);
   st.prepare = vk::create_compute_pipeline(ctx, "denoise_prepare.comp.spv", bindings(), {}, VK_NULL_HANDLE, push);
   st.variance = vk::create_compute_pipeline(ctx, "denoise_variance.comp.spv", bindings(), {}, VK_NULL_HANDLE, push);
+  const uint32_t tonemap = st.tonemap ? 1u : 0u;
+  if (st.half) {
+    st.down = vk::create_compute_pipeline(ctx, "denoise_down.comp.spv", bindings(), {}, VK_NULL_HANDLE, push);
+    st.up = vk::create_compute_pipeline(ctx, "denoise_up.comp.spv", bindings(), {{gpu::kSpecDnTonemap, tonemap}},
+                                        VK_NULL_HANDLE, push);
+  }
   // Only the variants this pass count uses: the first pass (feedback), the
-  // middle ones, the last; a single pass is first and last at once.
+  // middle ones, the last; a single pass is first and last at once. At half
+  // resolution no a-trous pass is the last (the up pass is), and there is no
+  // feedback (the history is the image's, not the coarse grid's).
   for (uint32_t pass = 0; pass < st.passes; ++pass) {
-    const uint32_t last = pass + 1 == st.passes ? 1u : 0u, fb = pass == 0 && st.feedback ? 1u : 0u;
+    const uint32_t last = pass + 1 == st.passes && !st.half ? 1u : 0u,
+                   fb = pass == 0 && st.feedback && !st.half ? 1u : 0u;
     vk::ComputePipeline& p = st.atrous[last][fb];
     if (!p.pipeline)
       p = vk::create_compute_pipeline(ctx, "denoise_atrous.comp.spv", bindings(),
                                       {{gpu::kSpecDnLast, last},
                                        {gpu::kSpecDnFeedback, fb},
-                                       {gpu::kSpecDnTonemap, last && st.tonemap ? 1u : 0u}},
+                                       {gpu::kSpecDnTonemap, last ? tonemap : 0u}},
                                       VK_NULL_HANDLE, push);
   }
   return st;
@@ -69,10 +79,17 @@ void record_denoise(const vk::Context& ctx, VkCommandBuffer cmd, const DenoiseSt
   pc.guide_aux = glm::uvec4(split(b.guide.address), split(b.aux.address));
   pc.denoised = glm::uvec4(split(b.denoised.address), split(b.geometry.address));
   pc.params = st.params;
-  // Dispatches one pass over invocations_x x invocations_y invocations.
-  auto dispatch = [&](const vk::ComputePipeline& p, const vk::Buffer* src, const vk::Buffer& dst,
-                      uint32_t invocations_x, uint32_t invocations_y) {
+  // The a-trous passes' grid: the image, or at half resolution its 2x2 blocks.
+  const uint32_t grid_w = st.half ? (width + 1) / 2 : width, grid_h = st.half ? (height + 1) / 2 : height;
+  pc.grid = st.half ? glm::uvec4(split(b.coarse_geometry.address), split(b.coarse_aux.address))
+                    : glm::uvec4(split(b.geometry.address), split(b.aux.address));
+  pc.half_res = glm::uvec4(split(b.coarse_before.address), split(b.illum[1].address));
+  // Dispatches one pass on a grid_x x grid_y grid over invocations_x x invocations_y invocations.
+  auto dispatch = [&](const vk::ComputePipeline& p, const vk::Buffer* src, const vk::Buffer& dst, uint32_t grid_x,
+                      uint32_t grid_y, uint32_t invocations_x, uint32_t invocations_y) {
     pc.src_dst = glm::uvec4(split(src ? src->address : 0), split(dst.address));
+    pc.width = grid_x;
+    pc.height = grid_y;
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, p.pipeline);
     vkCmdPushConstants(cmd, p.layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(pc), &pc);
     vk::dispatch_2d(cmd, p, set, invocations_x, invocations_y, gpu::kTileX, gpu::kTileY);
@@ -82,26 +99,36 @@ void record_denoise(const vk::Context& ctx, VkCommandBuffer cmd, const DenoiseSt
   };
   // Prepare writes illum[0] and aux; variance illum[1] (and the output's
   // variance); a-trous pass k reads illum[(k + 1) % 2] and writes illum[k % 2],
-  // the last one the output. Prepare and variance take a row of
-  // kDenoisePixelsPerInvocation pixels an invocation; an a-trous invocation
-  // a quad of pixels step apart (denoise_atrous.comp): blocks of 2 step x 2
-  // step pixels hold step x step quads each.
+  // the last one the output. Prepare, variance and up take a row of
+  // kDenoisePixelsPerInvocation pixels an invocation; down one coarse pixel;
+  // an a-trous invocation a quad of pixels step apart (denoise_atrous.comp):
+  // blocks of 2 step x 2 step pixels hold step x step quads each. At half
+  // resolution down reads illum[1] and writes coarse_before, the a-trous
+  // passes ping-pong between coarse_illum[0] and [1] from it, and up reads
+  // their last output, coarse_before and illum[1], and writes the output.
   const uint32_t rows = (width + gpu::kDenoisePixelsPerInvocation - 1) / gpu::kDenoisePixelsPerInvocation;
-  dispatch(st.prepare, nullptr, b.illum[0], rows, height);
-  dispatch(st.variance, &b.illum[0], b.illum[1], rows, height);
+  dispatch(st.prepare, nullptr, b.illum[0], width, height, rows, height);
+  dispatch(st.variance, &b.illum[0], b.illum[1], width, height, rows, height);
+  if (st.half) dispatch(st.down, &b.illum[1], b.coarse_before, grid_w, grid_h, grid_w, grid_h);
+  const vk::Buffer* src = st.half ? &b.coarse_before : &b.illum[1];
   for (uint32_t k = 0; k < st.passes; ++k) {
-    const bool last = k + 1 == st.passes, fb = k == 0 && st.feedback;
+    const bool last = k + 1 == st.passes && !st.half, fb = k == 0 && st.feedback && !st.half;
     const uint32_t s = 1u << k;
     pc.step = s;
     pc.pass = k;
-    dispatch(st.atrous[last][fb], &b.illum[(k + 1) % 2], b.illum[k % 2], (width + 2 * s - 1) / (2 * s) * s,
-             (height + 2 * s - 1) / (2 * s) * s);
+    const vk::Buffer& dst = st.half ? b.coarse_illum[k % 2] : b.illum[k % 2];
+    dispatch(st.atrous[last][fb], src, dst, grid_w, grid_h, (grid_w + 2 * s - 1) / (2 * s) * s,
+             (grid_h + 2 * s - 1) / (2 * s) * s);
+    src = &dst;
   }
+  if (st.half) dispatch(st.up, src, b.denoised, width, height, rows, height);
 }
 
 void destroy(const vk::Context& ctx, DenoiseStage& st) {
   vk::destroy(ctx, st.prepare);
   vk::destroy(ctx, st.variance);
+  vk::destroy(ctx, st.down);
+  vk::destroy(ctx, st.up);
   for (auto& row : st.atrous)
     for (auto& p : row) vk::destroy(ctx, p);
   st.sets.clear();

@@ -1,7 +1,8 @@
 // denoise_stage.h: the denoise stage (shaders/denoise_*.comp, docs/denoise.md):
 // spatiotemporal variance-guided filtering of the accumulated colour, after
 // accumulate and the extra stage, before tonemap. Its passes are dispatches
-// with a barrier after each: prepare, variance, then the a-trous passes. The
+// with a barrier after each: prepare, variance, then the a-trous passes (at
+// half resolution between a down and an up pass). The
 // frame-local data between them lives in buffers the shaders read through
 // their addresses; the history's albedo and moment (which accumulate keeps
 // beside the colour) stay in images.
@@ -27,15 +28,23 @@ struct DenoiseBuffers {
   vk::Buffer geometry;  // vec4: the guide's normal (xyz) and depth (w), unpacked for the a-trous taps
   std::array<vk::Buffer, 2> illum;  // vec4 ping-pong: rgb illumination, a the variance of its luma
   vk::Buffer denoised;  // vec4: rgb the output, a the variance the filter started from
+  // At half resolution, on the grid of 2x2 blocks (1-element stand-ins at full
+  // resolution): the down pass's illumination (kept for the up pass's detail),
+  // the a-trous ping-pong, and the blocks' geometry and aux.
+  vk::Buffer coarse_before;
+  std::array<vk::Buffer, 2> coarse_illum;
+  vk::Buffer coarse_geometry, coarse_aux;
 };
 
 struct DenoiseStage {
   vk::ComputePipeline prepare, variance;
+  vk::ComputePipeline down, up;  // at half resolution only
   // atrous[last][feedback]: the a-trous pass, specialised (shared.h kSpecDn*).
   std::array<std::array<vk::ComputePipeline, 2>, 2> atrous;
   std::vector<VkDescriptorSet> sets;  // sets[slot * 2 + parity]: parity p filters history [1 - p]
   uint32_t passes = 0;
   bool feedback = false;
+  bool half = false;  // RenderSettings::denoise_half
   // The last pass also tonemaps into the rgba8 image (shared.h kSpecDnTonemap):
   // a frame that denoises records no tonemap dispatch.
   bool tonemap = false;

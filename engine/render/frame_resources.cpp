@@ -31,6 +31,7 @@ ResourcePlan plan_resources(const RenderSettings& s, bool chain) {
   p.extra = s.accumulate == gpu::kAccumReproject && s.extra_spp > 0;
   p.tonemap = s.tonemap;
   p.denoise = p.accumulate && s.denoise != gpu::kDenoiseOff;
+  p.denoise_half = p.denoise && s.denoise_half;
   return p;
 }
 
@@ -88,7 +89,8 @@ void create_frame_resources(const vk::Context& ctx, FrameResources& r, uint32_t 
                            storage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
                            // The denoise passes read and write through the addresses.
                            addressed = storage | VK_BUFFER_USAGE_SHADER_DEVICE_ADDRESS_BIT;
-  const VkDeviceSize n = VkDeviceSize(w) * h, dn_n = dn ? n : 1;
+  const VkDeviceSize n = VkDeviceSize(w) * h, dn_n = dn ? n : 1,
+                     coarse_n = plan.denoise_half ? VkDeviceSize((w + 1) / 2) * ((h + 1) / 2) : 1;
   std::vector<BufferPlan> buffers = {
       {&r.raw[0], "the raw colour", n * 16, storage | src, false},
       // The extra-sample list: its header, then an entry for every pixel at most
@@ -102,6 +104,12 @@ void create_frame_resources(const vk::Context& ctx, FrameResources& r, uint32_t 
       {&r.denoise.illum[0], "the denoise stage's illumination", dn_n * 16, addressed, false},
       {&r.denoise.illum[1], "the denoise stage's second illumination", dn_n * 16, addressed, false},
       {&r.denoise.denoised, "the denoised colour", dn_n * 16, addressed | src, false},
+      {&r.denoise.coarse_before, "the denoise stage's coarse illumination", coarse_n * 16, addressed, false},
+      {&r.denoise.coarse_illum[0], "the denoise stage's filtered coarse illumination", coarse_n * 16, addressed, false},
+      {&r.denoise.coarse_illum[1], "the denoise stage's second filtered coarse illumination", coarse_n * 16, addressed,
+       false},
+      {&r.denoise.coarse_geometry, "the denoise stage's coarse normals and depths", coarse_n * 16, addressed, false},
+      {&r.denoise.coarse_aux, "the denoise stage's coarse depth gradients", coarse_n * 16, addressed, false},
       {&r.readback_raw, "the raw colour's read-back", n * 16, dst, true}};
   if (acc) {
     buffers.push_back({&r.raw[1], "the second raw colour", n * 16, storage | src, false});

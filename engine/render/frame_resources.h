@@ -53,6 +53,7 @@ struct ResourcePlan {
   bool extra = false;       // the extra-sample list
   bool tonemap = false;     // the rgba8 image
   bool denoise = false;     // the denoise stage's buffers and the history's features
+  bool denoise_half = false;  // and its coarse grid's (RenderSettings::denoise_half)
 };
 ResourcePlan plan_resources(const RenderSettings& s, bool chain);
 

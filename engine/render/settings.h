@@ -62,6 +62,9 @@ struct RenderSettings {
   float denoise_sigma_depth = 1.0f;   // the depth test's width, in depth gradients
   float denoise_firefly_k = 2.0f;     // the firefly clamp: neighbours' mean + k sigma (0: off)
   bool denoise_feedback = false;      // the first a-trous pass's output replaces the colour history (SVGF)
+  // The a-trous passes on a grid of 2x2 blocks, between a down and an up pass
+  // (shared.h DenoisePass): a quarter of their work. Not with feedback.
+  bool denoise_half = false;
 };
 
 // In the order of their indices, not of the frame (extra and denoise run

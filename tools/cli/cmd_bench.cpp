@@ -118,8 +118,8 @@ int run_bench(BenchCommand& c) {
   const bool extra = job.settings.extra_spp > 0;
   bool denoising = false;
   for (uint32_t d : denoisers) denoising |= d != gpu::kDenoiseOff;
-  // The denoise stage's passes: prepare, variance and the a-trous passes.
-  const uint32_t denoise_dispatches = job.settings.denoise_passes + 2;
+  // The denoise stage's passes: prepare, variance and the a-trous passes (and down and up at half resolution).
+  const uint32_t denoise_dispatches = job.settings.denoise_passes + (job.settings.denoise_half ? 4 : 2);
   std::printf("%5s %-10s %6s %-7s %5s | %-26s | %-26s | %-26s | %-26s | %9s%s%s\n", "spp", "accumulate", "alpha", "denoise",
               "trace", "raytrace ms (med min max)", "accumulate ms", "tonemap ms", "frame wall ms", "Msamples/s",
               extra ? " | extra ms (med min max)    " : "",

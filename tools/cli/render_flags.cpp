@@ -62,6 +62,10 @@ void add_render_flags(CLI::App* cmd, RenderFlags& f) {
                   "(default 2; 0: no clamp)");
   cmd->add_option("--denoise-feedback", f.denoise_feedback,
                   "svgf: on: the first a-trous pass's output replaces the colour history, as SVGF does; off (default)");
+  cmd->add_option("--denoise-resolution", f.denoise_resolution,
+                  "svgf: full: the a-trous passes filter every pixel (default); half: they filter 2x2 blocks, a "
+                  "quarter of the work, and an up pass gives each pixel the filtered light of its own surface and "
+                  "its own detail above the noise (docs/denoise.md)");
   cmd->add_option("--fuse-tonemap", f.fuse_tonemap,
                   "on: with accumulation the last stage that writes a pixel also tonemaps it (the denoise stage's "
                   "last pass, else accumulate and the extra stage), and no tonemap dispatch is recorded (default); "
@@ -217,6 +221,11 @@ Job make_job(const RenderFlags& f) {
   if (f.denoise_feedback != "on" && f.denoise_feedback != "off")
     throw InputError("--denoise-feedback: expected on or off, got \"" + f.denoise_feedback + "\"");
   s.denoise_feedback = f.denoise_feedback == "on";
+  if (f.denoise_resolution != "full" && f.denoise_resolution != "half")
+    throw InputError("--denoise-resolution: expected full or half, got \"" + f.denoise_resolution + "\"");
+  s.denoise_half = f.denoise_resolution == "half";
+  if (s.denoise_half && s.denoise_feedback)
+    throw InputError("--denoise-feedback on: needs --denoise-resolution full (the history is every pixel's)");
   if (f.alpha)
     s.alpha = parse_alpha("--alpha", *f.alpha);
   else

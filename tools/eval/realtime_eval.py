@@ -35,6 +35,8 @@ METHODS = {
     "window": (["--realtime"], "render --realtime: the window's defaults (denoise svgf, every pixel traced)"),
     "window-half": (["--realtime", "--trace-fraction", "0.5"], "the same with half the pixels traced"),
     "window-quarter": (["--realtime", "--trace-fraction", "0.25"], "the same with a quarter of the pixels traced"),
+    "window-halfdn": (["--realtime", "--denoise-resolution", "half"],
+                      "the window's defaults with the a-trous passes at half resolution"),
     "full-off": (["--trace-fraction", "1", "--denoise", "off"], "every pixel traced, no denoise"),
     "quarter-off": (["--trace-fraction", "0.25", "--denoise", "off"], "a quarter traced, no denoise"),
 }
