@@ -28,6 +28,14 @@ bool is_sky(float t) { return floatBitsToUint(t) == 0x7f800000u; }  // +infinity
 uint pixel_index(ivec2 p) { return uint(p.y) * u.width + uint(p.x); }
 uint grid_index(ivec2 p) { return uint(p.y) * pc.width + uint(p.x); }  // on the pass's grid
 
+// The normal test, max(0, n_c . n)^128 (SVGF's exponent) as seven squarings:
+// llvmpipe's pow is a log and an exp.
+float normal_weight(float c) {
+  c = max(c, 0.0);
+  c *= c; c *= c; c *= c; c *= c; c *= c; c *= c; c *= c;
+  return c;
+}
+
 // What the variance of a history's mean is, as a fraction of its samples'
 // variance: 1/n for the running mean of n frames, alpha / (2 - alpha) for a
 // long blend of weight alpha (the sum of its weights' squares).

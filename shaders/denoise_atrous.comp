@@ -31,14 +31,6 @@ layout(constant_id = kSpecDnTonemap) const uint kTonemap = 0;
 layout(binding = kDnBindingLdr, rgba8) uniform writeonly image2D out_ldr;  // with kTonemap, in the last pass
 layout(binding = kDnBindingHistory, rgba32f) uniform image2D history;  // with kFeedback, in the first pass
 
-// The normal test, max(0, n_c . n)^128 (SVGF's exponent) as seven squarings:
-// llvmpipe's pow is a log and an exp.
-float normal_weight(float c) {
-  c = max(c, 0.0);
-  c *= c; c *= c; c *= c; c *= c; c *= c; c *= c; c *= c;
-  return c;
-}
-
 void main() {
   ivec2 size = ivec2(pc.width, pc.height);  // the grid filtered
   int step = int(pc.step);

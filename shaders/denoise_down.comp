@@ -3,7 +3,7 @@
 // the a-trous passes (shared.h DenoisePass). Each 2x2 block of pixels becomes
 // one pixel of the coarse grid: the geometry of its nearest pixel (at an edge
 // the foreground's, which has most to lose), and the mean illumination of the
-// block's pixels that lie on that pixel's surface (depth within the gradient,
+// block's pixels that lie on that pixel's surface (depth within two gradients,
 // normal within about 25 degrees), whose variance is the mean of theirs over
 // their count (the pixels' samples are independent). Pixels on another surface
 // are left out, so no light crosses an edge; the up pass gives them back their

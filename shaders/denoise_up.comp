@@ -6,11 +6,10 @@
 // takes nothing from another surface), plus its own detail: its illumination
 // less what the same weights give from the coarse grid before filtering,
 // scaled by d^4 / (d^4 + (k sigma)^4) (d the detail's luma, sigma the standard
-// deviation of the pixel's mean; a Wiener gain's shape, sharpened so that
-// noise leaves 3 % of its variance behind where d^2 / (d^2 + (k sigma)^2)
-// left 7 %): noise is dropped, an edge or a texture of light that stands out
-// of it (6 sigma: 94 % kept) is kept, and with no variance
-// (a converged image) the pixel is exactly its own. A pixel on no coarse
+// deviation of the pixel's mean; a Wiener gain's shape, sharpened): noise is
+// dropped (under 1 % of its variance is left), an edge or a texture of light
+// that stands out of it is kept (87 % of a step of 8 sigma), and with no
+// variance (a converged image) the pixel is exactly its own. A pixel on no coarse
 // pixel's surface (a thin object) keeps its own illumination. Then the albedo
 // is multiplied back, and with kSpecDnTonemap the displayed image written.
 #extension GL_GOOGLE_include_directive : require
@@ -27,15 +26,10 @@ layout(binding = kDnBindingLdr, rgba8) uniform writeonly image2D out_ldr;
 Vec4Array coarse_before() { return Vec4Array(pc.half_res.xy); }
 Vec4Array full_illum() { return Vec4Array(pc.half_res.zw); }
 
-// The gain's k: detail within k sigma of the noise is mostly dropped.
+// The gain's k: detail within k sigma of the noise is mostly dropped. At 3
+// (and at d^2 / (d^2 + (2 sigma)^2)) a flat region's noise came back through
+// the detail (docs/denoise.md).
 const float kDetailSigmas = 5.0;
-
-// The normal test of the a-trous passes, max(0, n_c . n)^128 as seven squarings.
-float normal_weight(float c) {
-  c = max(c, 0.0);
-  c *= c; c *= c; c *= c; c *= c; c *= c; c *= c; c *= c;
-  return c;
-}
 
 void denoise_pixel(ivec2 pix) {
   uint i = pixel_index(pix);

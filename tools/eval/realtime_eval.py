@@ -37,6 +37,8 @@ METHODS = {
     "window-quarter": (["--realtime", "--trace-fraction", "0.25"], "the same with a quarter of the pixels traced"),
     "window-halfdn": (["--realtime", "--denoise-resolution", "half"],
                       "the window's defaults with the a-trous passes at half resolution"),
+    "window-halfdn3": (["--realtime", "--denoise-resolution", "half", "--denoise-passes", "3"],
+                       "the same with three a-trous passes"),
     "full-off": (["--trace-fraction", "1", "--denoise", "off"], "every pixel traced, no denoise"),
     "quarter-off": (["--trace-fraction", "0.25", "--denoise", "off"], "a quarter traced, no denoise"),
 }
