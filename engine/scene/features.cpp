@@ -62,8 +62,13 @@ std::string describe_features(uint32_t mask) {
       {gpu::kFeatureMesh, "mesh"},
   };
   std::string out;
-  for (const auto& [bit, name] : names)
-    if (mask & bit) out += (out.empty() ? "" : " ") + std::string(name);
+  for (const auto& [bit, name] : names) {
+    if (!(mask & bit)) continue;
+    // Appended in two steps: gcc 12 warns (-Wrestrict, a false positive) on
+    // `"..." + std::string(name)` inlined here.
+    if (!out.empty()) out += ' ';
+    out += name;
+  }
   return out.empty() ? "none" : out;
 }
 
