@@ -59,6 +59,11 @@ ABLATIONS = {
         "imageStore(hist_out, pix, vec4(result, ",
         "if (result.r < -1e30) imageStore(hist_out, pix, vec4(result, ",
         "the history's rgba32f image store, colour and count (and what only it needs)"),
+    "accumulate-no-features-store": (
+        "accumulate.comp",
+        "if (kDenoise != 0u) imageStore(features_out, pix, features);",
+        "if (kDenoise != 0u && features.r < -1e30) imageStore(features_out, pix, features);",
+        "the denoise stage's albedo and moment, the history's second rgba32f image store (with the denoise stage)"),
     "denoise-no-fused-tonemap-store": (
         "denoise_atrous.comp",
         "if (kTonemap != 0u) imageStore(out_ldr, p, display_colour(illum * albedo, u.exposure));",
