@@ -310,6 +310,11 @@ TEST_F(Cli, BadDenoiseFlags) {
     "frames": [{"position": [0, 1, 4], "look_at": [0, 0.5, 0], "up": [0, 1, 0], "vfov": 40}],
     "settings": {"denoise": "blur"}})");
   expect_bad_input("render " + scene + " --camera-path " + cap + out, {"scene-cap.json", "settings.denoise"});
+  std::string cap_res = write("scene-cap-res.json", R"({"format": "afterglow-camera-path", "version": 1,
+    "frames": [{"position": [0, 1, 4], "look_at": [0, 0.5, 0], "up": [0, 1, 0], "vfov": 40}],
+    "settings": {"denoise": "svgf", "denoise_resolution": "quarter"}})");
+  expect_bad_input("render " + scene + " --camera-path " + cap_res + out,
+                   {"scene-cap-res.json", "settings.denoise_resolution", "quarter"});
 }
 
 TEST_F(Cli, ExrCompressionsAreLosslessButDwaa) {

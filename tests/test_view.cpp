@@ -39,25 +39,30 @@ TEST_F(View, CaptureReplayedHeadlessGivesTheScreenshotsBytes) {
                              "40 key F12\n"       // screenshot of frame 40 ...
                              "40 key C\n"         // ... the last captured frame
                              "45 key ESCAPE\n");
-  Result r = view(kScene + " --size 160x90 --validation --script " + script + " --out " + path("shots") +
-                  " --capture " + path("cap.json"));
-  ASSERT_EQ(r.code, 0) << r.out << r.err;
-  EXPECT_EQ(r.err.find("validation"), std::string::npos) << r.err;
-  EXPECT_NE(r.out.find("captured 36 frames"), std::string::npos) << r.out;
-  ASSERT_TRUE(fs::exists(path("shots/view-0040.png"))) << r.out;
-  ASSERT_TRUE(fs::exists(path("shots/view-0040.exr")));
-  Result replay = run("render " + kScene + " --camera-path " + path("cap.json") +
-                      " --out " + path("replay.png"));
-  ASSERT_EQ(replay.code, 0) << replay.err;
-  // Same settings, seed, frame numbers, poses and history: identical bytes.
-  EXPECT_EQ(slurp(path("replay.png")), slurp(path("shots/view-0040.png")));
+  // The window's settings travel in the capture: the replay names none of them
+  // (with the denoise stage at half resolution, the capture records that too).
+  for (const std::string flags : {"", " --denoise-resolution half"}) {
+    Result r = view(kScene + " --size 160x90 --validation --script " + script + " --out " + path("shots") +
+                    " --capture " + path("cap.json") + flags);
+    ASSERT_EQ(r.code, 0) << r.out << r.err;
+    EXPECT_EQ(r.err.find("validation"), std::string::npos) << r.err;
+    EXPECT_NE(r.out.find("captured 36 frames"), std::string::npos) << r.out;
+    ASSERT_TRUE(fs::exists(path("shots/view-0040.png"))) << r.out;
+    ASSERT_TRUE(fs::exists(path("shots/view-0040.exr")));
+    Result replay = run("render " + kScene + " --camera-path " + path("cap.json") +
+                        " --out " + path("replay.png"));
+    ASSERT_EQ(replay.code, 0) << replay.err;
+    // Same settings, seed, frame numbers, poses and history: identical bytes.
+    EXPECT_EQ(slurp(path("replay.png")), slurp(path("shots/view-0040.png"))) << "window flags:" << flags;
+  }
 }
 
 // render --realtime is the window with its defaults (denoise on): the same
-// path gives the screenshot's bytes, with every pixel traced and with a quarter.
+// path gives the screenshot's bytes, with every pixel traced, with a quarter,
+// and with the denoise stage at half resolution.
 TEST_F(View, RealtimeRenderGivesTheWindowsBytes) {
   std::string script = write("script.txt", "23 key F12\n24 quit\n");
-  for (const std::string fraction : {"", " --trace-fraction 0.25"}) {
+  for (const std::string fraction : {"", " --trace-fraction 0.25", " --denoise-resolution half"}) {
     Result r = view(kScene + " --size 160x90 --camera-path orbit:1 --script " + script + " --out " + path("shots") +
                     fraction);
     ASSERT_EQ(r.code, 0) << r.out << r.err;
@@ -65,7 +70,8 @@ TEST_F(View, RealtimeRenderGivesTheWindowsBytes) {
     Result rt = run("render " + kScene + " --realtime --size 160x90 --camera-path orbit:1 --frames 24 --stats --out " +
                     path("rt.png") + fraction);
     ASSERT_EQ(rt.code, 0) << rt.err;
-    const std::string want = fraction.empty() ? "trace fraction 1, denoise svgf" : "trace fraction 0.25, denoise svgf";
+    const std::string want = fraction.find("0.25") == std::string::npos ? "trace fraction 1, denoise svgf"
+                                                                          : "trace fraction 0.25, denoise svgf";
     EXPECT_NE(rt.out.find(want), std::string::npos) << rt.out;
     EXPECT_TRUE(slurp(path("rt.png")) == slurp(path("shots/view-0023.png")))
         << "render --realtime" << fraction << " differs from the window";

@@ -70,6 +70,11 @@ CameraPath::Recorded read_settings(const json& j, const std::string& path) {
       throw InputError(path + ": settings.trace_fraction: must be a string (\"1\", \"0.5\" or \"0.25\")");
     r.trace_fraction = j["trace_fraction"].get<std::string>();
   }
+  if (j.contains("denoise_resolution")) {
+    if (!j["denoise_resolution"].is_string())
+      throw InputError(path + ": settings.denoise_resolution: must be a string (\"full\" or \"half\")");
+    r.denoise_resolution = j["denoise_resolution"].get<std::string>();
+  }
   if (j.contains("exposure")) {
     if (!j["exposure"].is_number() || !(std::fabs(j["exposure"].get<double>()) <= 64.0))
       throw InputError(path + ": settings.exposure: must be a number of stops in [-64, 64]");
@@ -230,6 +235,8 @@ void write_camera_path(const std::string& path, const std::vector<CameraPose>& p
                         {"exposure", settings->exposure}};
     if (!settings->denoise.empty()) root["settings"]["denoise"] = settings->denoise;
     if (!settings->trace_fraction.empty()) root["settings"]["trace_fraction"] = settings->trace_fraction;
+    if (!settings->denoise_resolution.empty())
+      root["settings"]["denoise_resolution"] = settings->denoise_resolution;
   }
   io::write_atomically(path, [&](const std::string& temp) {
     std::ofstream out(temp);

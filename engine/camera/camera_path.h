@@ -31,6 +31,7 @@ struct CameraPath {
     bool has_exposure = false;
     std::string denoise;  // "off" or "svgf" (checked by the flags' parser); empty: not recorded
     std::string trace_fraction;  // "1", "0.5" or "0.25" (checked by the flags' parser); empty: not recorded
+    std::string denoise_resolution;  // "full" or "half" (checked by the flags' parser); empty: not recorded
   } recorded;
 
   CameraPose pose(const CameraPose& base, uint32_t frame) const;

@@ -309,7 +309,8 @@ int run_view(ViewCommand& c) {
       capture_settings = {cur.width, cur.height, cur.spp, cur.max_depth, cur.seed, true,
                           accumulate_name(renderer.accumulate()), fmt_alpha(cur.alpha), cur.exposure, true,
                           renderer.denoise() ? "svgf" : "off",
-                          trace_fraction_name(renderer.accumulate() ? cur.trace_divisor : gpu::kTraceAll)};
+                          trace_fraction_name(renderer.accumulate() ? cur.trace_divisor : gpu::kTraceAll),
+                          cur.denoise_half ? "half" : "full"};
       std::printf("capturing to %s\n", c.capture_file.c_str());
     }
 

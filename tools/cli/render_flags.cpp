@@ -221,9 +221,14 @@ Job make_job(const RenderFlags& f) {
   if (f.denoise_feedback != "on" && f.denoise_feedback != "off")
     throw InputError("--denoise-feedback: expected on or off, got \"" + f.denoise_feedback + "\"");
   s.denoise_feedback = f.denoise_feedback == "on";
-  if (f.denoise_resolution != "full" && f.denoise_resolution != "half")
-    throw InputError("--denoise-resolution: expected full or half, got \"" + f.denoise_resolution + "\"");
-  s.denoise_half = f.denoise_resolution == "half";
+  auto parse_resolution = [](const std::string& flag, const std::string& v) {
+    if (v != "full" && v != "half") throw InputError(flag + ": expected full or half, got \"" + v + "\"");
+    return v == "half";
+  };
+  if (!f.denoise_resolution.empty())
+    s.denoise_half = parse_resolution("--denoise-resolution", f.denoise_resolution);
+  else if (!rec.denoise_resolution.empty())
+    s.denoise_half = parse_resolution(f.camera_path + ": settings.denoise_resolution", rec.denoise_resolution);
   if (s.denoise_half && s.denoise_feedback)
     throw InputError("--denoise-feedback on: needs --denoise-resolution full (the history is every pixel's)");
   if (f.alpha)

@@ -45,7 +45,7 @@ struct RenderFlags {
   float denoise_sigma_luma = RenderSettings{}.denoise_sigma_luma;
   float denoise_firefly_k = RenderSettings{}.denoise_firefly_k;
   std::string denoise_feedback = "off";
-  std::string denoise_resolution = "full";  // or half: the a-trous passes on 2x2 blocks
+  std::string denoise_resolution;  // "" = default: a capture's recorded value, else full (half: 2x2 blocks)
   DeviceFlags device;
 };
 
