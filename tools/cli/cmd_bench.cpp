@@ -197,6 +197,7 @@ int run_bench(BenchCommand& c) {
                                   {"tonemap_ms", to_json(tm)},
                                   {"extra_ms", to_json(ex)},
                                   {"denoise", denoise_name(denoise)},
+                                  {"denoise_resolution", job.settings.denoise_half ? "half" : "full"},
                                   {"trace_fraction", std::stod(trace_fraction_name(trace))},
                                   {"denoise_ms", to_json(dn)},
                                   {"denoise_dispatches", denoise != gpu::kDenoiseOff ? denoise_dispatches : 0},
