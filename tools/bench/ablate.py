@@ -64,6 +64,22 @@ ABLATIONS = {
         "if (kDenoise != 0u) imageStore(features_out, pix, features);",
         "if (kDenoise != 0u && features.r < -1e30) imageStore(features_out, pix, features);",
         "the denoise stage's albedo and moment, the history's second rgba32f image store (with the denoise stage)"),
+    "denoise-no-prepare": (
+        "denoise_prepare.comp", "void denoise_pixel(ivec2 pix) {\n",
+        "void denoise_pixel(ivec2 pix) {\n  if (u.width > 0u) return;\n",
+        "the prepare pass, all of it (an early return)"),
+    "denoise-no-variance": (
+        "denoise_variance.comp", "void denoise_pixel(ivec2 pix) {\n",
+        "void denoise_pixel(ivec2 pix) {\n  if (u.width > 0u) return;\n",
+        "the variance pass, all of it (an early return)"),
+    "denoise-no-down": (
+        "denoise_down.comp", "  if (q.x >= int(pc.width) || q.y >= int(pc.height)) return;",
+        "  if (q.x >= int(pc.width) || q.y >= int(pc.height) || u.width > 0u) return;",
+        "the down pass of --denoise-resolution half, all of it (an early return)"),
+    "denoise-no-up": (
+        "denoise_up.comp", "void denoise_pixel(ivec2 pix) {\n",
+        "void denoise_pixel(ivec2 pix) {\n  if (u.width > 0u) return;\n",
+        "the up pass of --denoise-resolution half, all of it (an early return)"),
     "denoise-no-fused-tonemap-store": (
         "denoise_atrous.comp",
         "if (kTonemap != 0u) imageStore(out_ldr, p, display_colour(illum * albedo, u.exposure));",
@@ -163,13 +179,18 @@ def make_build(exe, name, edit, workdir):
     return os.path.join(out, os.path.basename(exe))
 
 
+# The stages of the table; one a run does not record (the denoise stage when off) shows as "-",
+# and a column no run records is left out.
+STAGES = ("raytrace", "accumulate", "extra", "denoise", "tonemap")
+
+
 def bench(exe, scene, common):
     with tempfile.NamedTemporaryFile(suffix=".json") as out:
         subprocess.run([exe, "bench", scene] + common + ["--repeat", "1", "--json", out.name], check=True,
                        stdout=subprocess.DEVNULL)
         data = json.load(open(out.name))
     c = data["configs"][0]
-    return {k: c[k + "_ms"]["median"] for k in ("raytrace", "accumulate", "tonemap")}, data
+    return {k: c[k + "_ms"]["median"] for k in STAGES}, data
 
 
 def main():
@@ -211,14 +232,14 @@ def main():
             print("round %d/%d done" % (r + 1, a.rounds), file=sys.stderr)
     print("Device: %s (%s); %s, `%s`; %d rounds, interleaved; ms, median over rounds of each run's median frame.\n"
           % (meta["device"], meta["driver"], os.path.basename(a.scene), a.bench_args, a.rounds))
-    print("| taken out | raytrace | accumulate | tonemap |")
-    print("|---|---:|---:|---:|")
-    med = {k: {s: statistics.median(t[s] for t in v) for s in ("raytrace", "accumulate", "tonemap")}
-           for k, v in times.items()}
+    med = {k: {s: statistics.median(t[s] for t in v) for s in STAGES} for k, v in times.items()}
+    stages = [s for s in STAGES if any(m[s] >= 0 for m in med.values())]
+    print("| taken out | %s |" % " | ".join(stages))
+    print("|---|%s" % ("---:|" * len(stages)))
     base = med["(none)"]
     for k, m in med.items():
         cells = []
-        for s in ("raytrace", "accumulate", "tonemap"):
+        for s in stages:
             if m[s] < 0:
                 cells.append("-")
             elif k == "(none)":
