@@ -7,8 +7,9 @@
 // less what the same weights give from the coarse grid before filtering,
 // scaled by d^4 / (d^4 + (k sigma)^4) (d the detail's luma, sigma the standard
 // deviation of the pixel's mean; a Wiener gain's shape, sharpened): noise is
-// dropped (under 1 % of its variance is left), an edge or a texture of light
-// that stands out of it is kept (87 % of a step of 8 sigma), and with no
+// dropped (a flat region keeps 1/33 of its variance, tests/test_denoise.cpp),
+// an edge or a texture of light that stands out of it is kept (the gain is
+// 0.87 at 8 sigma), and with no
 // variance (a converged image) the pixel is exactly its own. A pixel on no coarse
 // pixel's surface (a thin object) keeps its own illumination. Then the albedo
 // is multiplied back, and with kSpecDnTonemap the displayed image written.

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <glm/packing.hpp>
 #include <random>
@@ -505,6 +506,8 @@ TEST(Denoise, NoiseIsRemovedAtEitherResolution) {
     const double mse = se / double(out.size());
     // Measured: 1/31 of the input's at full resolution, 1/33 at half (1/11
     // with the up pass's gain at 3 sigma instead of 5, which this catches).
+    std::printf("%s resolution: 1/%.0f of the input's variance left\n", half ? "half" : "full",
+                sigma * sigma / mse);
     EXPECT_LT(mse, sigma * sigma / 16.0) << (half ? "half" : "full") << " resolution";
   }
 }

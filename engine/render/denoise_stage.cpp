@@ -9,6 +9,17 @@ namespace {
 
 glm::uvec2 split(VkDeviceAddress a) { return {uint32_t(a), uint32_t(a >> 32)}; }
 
+// Which specialisation a-trous pass k takes (DenoiseStage::atrous[last][feedback]):
+// the last multiplies the albedo back, the first may feed back. At half
+// resolution no a-trous pass is the last (the up pass is), and there is no
+// feedback (the history is the image's, not the coarse grid's).
+struct AtrousVariant {
+  uint32_t last, feedback;
+};
+AtrousVariant atrous_variant(const DenoiseStage& st, uint32_t k) {
+  return {k + 1 == st.passes && !st.half ? 1u : 0u, k == 0 && st.feedback && !st.half ? 1u : 0u};
+}
+
 std::vector<VkDescriptorType> bindings() {
   return {
       VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER,  // kDnBindingFrame
@@ -37,18 +48,15 @@ DenoiseStage create_denoise_stage(const vk::Context& ctx, const RenderSettings& 
                                         VK_NULL_HANDLE, push);
   }
   // Only the variants this pass count uses: the first pass (feedback), the
-  // middle ones, the last; a single pass is first and last at once. At half
-  // resolution no a-trous pass is the last (the up pass is), and there is no
-  // feedback (the history is the image's, not the coarse grid's).
+  // middle ones, the last; a single pass is first and last at once.
   for (uint32_t pass = 0; pass < st.passes; ++pass) {
-    const uint32_t last = pass + 1 == st.passes && !st.half ? 1u : 0u,
-                   fb = pass == 0 && st.feedback && !st.half ? 1u : 0u;
-    vk::ComputePipeline& p = st.atrous[last][fb];
+    const AtrousVariant v = atrous_variant(st, pass);
+    vk::ComputePipeline& p = st.atrous[v.last][v.feedback];
     if (!p.pipeline)
       p = vk::create_compute_pipeline(ctx, "denoise_atrous.comp.spv", bindings(),
-                                      {{gpu::kSpecDnLast, last},
-                                       {gpu::kSpecDnFeedback, fb},
-                                       {gpu::kSpecDnTonemap, last ? tonemap : 0u}},
+                                      {{gpu::kSpecDnLast, v.last},
+                                       {gpu::kSpecDnFeedback, v.feedback},
+                                       {gpu::kSpecDnTonemap, v.last ? tonemap : 0u}},
                                       VK_NULL_HANDLE, push);
   }
   return st;
@@ -112,12 +120,12 @@ void record_denoise(const vk::Context& ctx, VkCommandBuffer cmd, const DenoiseSt
   if (st.half) dispatch(st.down, &b.illum[1], b.coarse_before, grid_w, grid_h, grid_w, grid_h);
   const vk::Buffer* src = st.half ? &b.coarse_before : &b.illum[1];
   for (uint32_t k = 0; k < st.passes; ++k) {
-    const bool last = k + 1 == st.passes && !st.half, fb = k == 0 && st.feedback && !st.half;
+    const AtrousVariant v = atrous_variant(st, k);
     const uint32_t s = 1u << k;
     pc.step = s;
     pc.pass = k;
     const vk::Buffer& dst = st.half ? b.coarse_illum[k % 2] : b.illum[k % 2];
-    dispatch(st.atrous[last][fb], src, dst, grid_w, grid_h, (grid_w + 2 * s - 1) / (2 * s) * s,
+    dispatch(st.atrous[v.last][v.feedback], src, dst, grid_w, grid_h, (grid_w + 2 * s - 1) / (2 * s) * s,
              (grid_h + 2 * s - 1) / (2 * s) * s);
     src = &dst;
   }

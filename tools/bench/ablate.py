@@ -111,6 +111,10 @@ ABLATIONS = {
     "tonemap-no-srgb": (
         "srgb.glsl", "  return vec4(srgb_encode(c), 1.0);", "  return vec4(clamp(c, 0.0, 1.0), 1.0);",
         "the sRGB transfer function (pow), in every stage that encodes the display colour"),
+    "denoise-variance-row-taps": (
+        "patch", "denoise-variance-row-taps.patch", None,
+        "not taken out: the variance pass's row of four pixels sharing one 3x6 grid of taps (18 loads "
+        "instead of 36; the same bytes)"),
     "raytrace-packet-traversal": (
         "patch", "raytrace-packet-traversal.patch", None,
         "not taken out: the closest-hit traversal as a packet (the subgroup's lanes walk the tree together, "
