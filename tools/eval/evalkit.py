@@ -69,37 +69,43 @@ def path_pose(base, spec, frame):
     return p
 
 
-def camera_rays(pose, w, h):
-    """Unit directions through the pixel centres of pose, (h, w, 3)."""
+def camera_rays(pose, w, h, offset=(0.5, 0.5)):
+    """Unit directions through the points `offset` (x, y) inside the pixels of pose (the centres by
+    default), (h, w, 3)."""
     f = normalize(pose["look_at"] - pose["position"])
     r = normalize(np.cross(f, pose["up"]))
     u = np.cross(r, f)
     hh = math.tan(math.radians(pose["vfov"]) / 2)
     hw = hh * w / h
-    px = (np.arange(w) + 0.5) / w
-    py = (np.arange(h) + 0.5) / h
+    px = (np.arange(w) + offset[0]) / w
+    py = (np.arange(h) + offset[1]) / h
     d = (f - hw * r + hh * u)[None, None, :] + px[None, :, None] * (2 * hw * r) + py[:, None, None] * (-2 * hh * u)
     return normalize(d)
 
 
-def first_hits(scene, o, d):
+def first_hits(scene, o, d, ids=False):
     """Nearest hit from the point o along unit directions d (..., 3): distance
-    (inf for the sky) and class: 0 sky, 1 diffuse, 2 specular or refractive, 3 light."""
+    (inf for the sky) and class: 0 sky, 1 diffuse, 2 specular or refractive, 3 light;
+    with ids, also which object: 0 the sky, k + 1 the scene's k-th object, then the lights."""
     best = np.full(d.shape[:-1], np.inf)
     cls = np.zeros(d.shape[:-1], dtype=np.int32)
+    which = np.zeros(d.shape[:-1], dtype=np.int32)
     mats = scene["materials"]
 
     def klass(name):
         m = mats[name]
         return 1 if ("metal" not in m and "dielectric" not in m) else 2
 
-    for obj in scene["objects"]:
+    def sphere(c, radius):
+        fo = o - np.array(c)
+        b = d @ fo
+        disc = b * b - (fo @ fo - radius ** 2)
+        sq = np.sqrt(np.maximum(disc, 0))
+        return b, disc, sq
+
+    for k, obj in enumerate(scene["objects"]):
         if obj["type"] == "sphere":
-            c = np.array(obj["center"])
-            fo = o - c
-            b = d @ fo
-            disc = b * b - (fo @ fo - obj["radius"] ** 2)
-            sq = np.sqrt(np.maximum(disc, 0))
+            b, disc, sq = sphere(obj["center"], obj["radius"])
             t = np.where(-b - sq > 1e-6, -b - sq, -b + sq)
             t = np.where((disc >= 0) & (t > 1e-6), t, np.inf)
         else:
@@ -110,22 +116,60 @@ def first_hits(scene, o, d):
         closer = t < best
         best = np.where(closer, t, best)
         cls = np.where(closer, klass(obj["material"]), cls)
-    for light in scene.get("lights", []):
-        c = np.array(light["center"])
-        fo = o - c
-        b = d @ fo
-        disc = b * b - (fo @ fo - light["radius"] ** 2)
-        t = np.where(disc >= 0, -b - np.sqrt(np.maximum(disc, 0)), np.inf)
+        which = np.where(closer, k + 1, which)
+    for k, light in enumerate(scene.get("lights", [])):
+        b, disc, sq = sphere(light["center"], light["radius"])
+        t = np.where(disc >= 0, -b - sq, np.inf)
         t = np.where(t > 1e-6, t, np.inf)
         closer = t < best
         best = np.where(closer, t, best)
         cls = np.where(closer, 3, cls)
-    return best, cls
+        which = np.where(closer, len(scene["objects"]) + k + 1, which)
+    return (best, cls, which) if ids else (best, cls)
 
 
 def first_hit_classes(scene, pose, w, h):
     """Per pixel centre: 0 sky, 1 diffuse, 2 specular or refractive, 3 light."""
     return first_hits(scene, pose["position"], camera_rays(pose, w, h))[1]
+
+
+def guided_upscale(lo, scene, pose, w, h, samples=2):
+    """lo (an image of pose at w/2 x h/2) at w x h, by the best guide there is: each of a pixel's
+    samples x samples points takes the bilinear mean of the 4x4 half-size pixels nearest it that see
+    the same object at their centres (the nearest of them if none of the four bilinear ones does; lo's
+    own bilinear value if none of the sixteen does), and the pixel the mean of its points. The object at
+    every point and every half-size centre is the CPU ray cast's, exact: no renderer's guide is better."""
+    lh, lw = lo.shape[:2]
+    low = first_hits(scene, pose["position"], camera_rays(pose, lw, lh), ids=True)[2]
+    out = np.zeros((h, w, 3))
+    for sy in range(samples):
+        for sx in range(samples):
+            off = ((sx + 0.5) / samples, (sy + 0.5) / samples)
+            full = first_hits(scene, pose["position"], camera_rays(pose, w, h, off), ids=True)[2]
+            # The point's place on the half-size grid, in pixel-centre units.
+            ys = (np.arange(h) + off[1]) * lh / h - 0.5
+            xs = (np.arange(w) + off[0]) * lw / w - 0.5
+            y0, x0 = np.floor(ys).astype(int), np.floor(xs).astype(int)
+            fy, fx = ys - y0, xs - x0
+            acc, wsum, any_acc = np.zeros((h, w, 3)), np.zeros((h, w)), np.zeros((h, w, 3))
+            near, near_d = np.zeros((h, w, 3)), np.full((h, w), np.inf)
+            for dy in (-1, 0, 1, 2):
+                for dx in (-1, 0, 1, 2):
+                    yy, xx = np.clip(y0 + dy, 0, lh - 1), np.clip(x0 + dx, 0, lw - 1)
+                    c = lo[yy][:, xx]
+                    bil = np.maximum(0, 1 - np.abs(fy - dy))[:, None] * np.maximum(0, 1 - np.abs(fx - dx))[None, :]
+                    same = low[yy][:, xx] == full
+                    acc += (bil * same)[..., None] * c
+                    wsum += bil * same
+                    any_acc += bil[..., None] * c
+                    d2 = np.where(same, (fy - dy)[:, None] ** 2 + (fx - dx)[None, :] ** 2, np.inf)
+                    closer = d2 < near_d
+                    near_d = np.where(closer, d2, near_d)
+                    near = np.where(closer[..., None], c, near)
+            point = np.where((wsum > 1e-9)[..., None], acc / np.maximum(wsum, 1e-9)[..., None],
+                             np.where(np.isfinite(near_d)[..., None], near, any_acc))
+            out += point
+    return out / (samples * samples)
 
 
 # ----------------------------------------------------------------------------
