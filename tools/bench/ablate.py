@@ -202,7 +202,10 @@ def main():
     ap.add_argument("--exe", default=os.path.join(ROOT, "build", "afterglow"))
     ap.add_argument("--scene", default=os.path.join(ROOT, "scenes", "paper.json"))
     ap.add_argument("--bench-args", default="--size 1280x720 --spp 1 --frames 8 --warmup 2 --camera-path orbit:1 "
-                    "--accumulate reproject --alpha 0.1")
+                    "--accumulate reproject --alpha 0.1",
+                    help="what every bench run gets; an ablation that breaks the history (accumulate-no-history-store) "
+                         "needs --extra-spp 0 added, or every pixel it breaks goes to the extra-sample stage and is "
+                         "timed there (the default keeps the extra samples, as the documented runs had them)")
     ap.add_argument("--ablation", action="append", default=[], help="a name from --list; repeatable; all: every one")
     ap.add_argument("--rounds", type=int, default=4)
     ap.add_argument("--list", action="store_true", help="list the ablations and exit")
