@@ -75,23 +75,28 @@ def both(xs, refs):
             statistics.median(ek.flip_error(x, r) for x, r in zip(xs, refs)))
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def equal_time_args(ap, size, paths):
+    """The options of an equal-wall-time run, for this script and upscale_eval.py."""
     ap.add_argument("--bin", default=os.path.join(ek.ROOT, "build", "afterglow"))
     ap.add_argument("--scene", default=os.path.join(ek.ROOT, "scenes", "paper.json"))
-    ap.add_argument("--size", default="320x180")
+    ap.add_argument("--size", default=size)
     ap.add_argument("--seconds", type=float, default=2.0)
     ap.add_argument("--window", type=float, default=0.5)
     ap.add_argument("--stride", type=int, default=4)
-    ap.add_argument("--frames", type=int, default=48)
     ap.add_argument("--bench-frames", type=int, default=16)
     ap.add_argument("--rounds", type=int, default=3, help="timing rounds, interleaved over paths and methods")
     ap.add_argument("--ref-spp", type=int, default=512)
-    ap.add_argument("--paths", default=",".join(SPEEDS))
-    ap.add_argument("--methods", default=",".join(METHODS))
+    ap.add_argument("--paths", default=paths)
     ap.add_argument("--cache", default=os.path.join(ek.ROOT, "out", "reference-cache"))
-    ap.add_argument("--quick", action="store_true")
     ap.add_argument("--md", help="also write the tables to this file")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    equal_time_args(ap, "320x180", ",".join(SPEEDS))
+    ap.add_argument("--frames", type=int, default=48)
+    ap.add_argument("--methods", default=",".join(METHODS))
+    ap.add_argument("--quick", action="store_true")
     a = ap.parse_args()
     if a.quick:
         a.size, a.seconds, a.window, a.stride, a.frames, a.ref_spp, a.bench_frames = "96x54", 0.5, 0.25, 4, 24, 128, 8

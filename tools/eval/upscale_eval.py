@@ -29,18 +29,7 @@ import realtime_eval as rt  # noqa: E402
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--bin", default=os.path.join(ek.ROOT, "build", "afterglow"))
-    ap.add_argument("--scene", default=os.path.join(ek.ROOT, "scenes", "paper.json"))
-    ap.add_argument("--size", default="640x360")
-    ap.add_argument("--seconds", type=float, default=2.0)
-    ap.add_argument("--window", type=float, default=0.5)
-    ap.add_argument("--stride", type=int, default=4)
-    ap.add_argument("--bench-frames", type=int, default=16)
-    ap.add_argument("--rounds", type=int, default=3)
-    ap.add_argument("--ref-spp", type=int, default=512)
-    ap.add_argument("--paths", default="orbit,truck")
-    ap.add_argument("--cache", default=os.path.join(ek.ROOT, "out", "reference-cache"))
-    ap.add_argument("--md", help="also write the table to this file")
+    rt.equal_time_args(ap, "640x360", "orbit,truck")
     a = ap.parse_args()
     w, h = (int(v) for v in a.size.split("x"))
     if w % 2 or h % 2:
