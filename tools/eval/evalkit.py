@@ -236,11 +236,18 @@ def psnr(x, ref):
     return 99.0 if mse == 0 else 10 * math.log10(1.0 / mse)
 
 
-def flip_error(x, ref):
+def flip_map(x, ref):
+    """FLIP's error of every pixel (HxW), on the images as the window shows them; None without flip."""
     if flip is None:
-        return float("nan")
-    err, mean, _ = flip.evaluate(tonemap(ref).astype(np.float32), tonemap(x).astype(np.float32), "LDR")
-    return float(mean)
+        return None
+    err, _, _ = flip.evaluate(tonemap(ref).astype(np.float32), tonemap(x).astype(np.float32), "LDR",
+                              applyMagma=False)
+    return err.reshape(err.shape[:2])
+
+
+def flip_error(x, ref):
+    err = flip_map(x, ref)
+    return float("nan") if err is None else float(err.mean())
 
 
 def block_means(x, b=8):

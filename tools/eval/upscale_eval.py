@@ -4,8 +4,8 @@
 The window's frame (render --realtime) at --size against the same frame rendered at half the width
 and height and brought to --size by the best upscale there is: evalkit.guided_upscale, whose guide is
 the exact object at every point of the full-size pixels (a CPU ray cast, 2x2 points a pixel), taken
-to cost nothing. So the half-size rows are a bound: no upscale pass in the engine could be faster or
-keep edges better.
+to cost nothing. So the half-size rows are a bound for a spatial upscale guided by what the pixels
+see: a pass in the engine would take time, and its guide would be its own rays'.
 
 At equal wall time, as realtime_eval.py measures it: the camera moves at a fixed speed per second, a
 method's frame time (its stages' GPU time, `afterglow bench --steady`, median of --rounds interleaved
@@ -21,6 +21,8 @@ import os
 import statistics
 import sys
 import tempfile
+
+import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import evalkit as ek  # noqa: E402
@@ -72,13 +74,38 @@ def main():
                 cells.append("%.1f ms (%d frames), relMSE %.4f, FLIP %.3f" % (ms, n, e, fl))
             say("| %s | %s |" % (kind, " | ".join(cells)))
         # The floor: a converged half-size image upscaled, one second along each path.
-        floor = []
+        # Where its error lies: the shares of the pixels that see each kind of surface (and of those beside
+        # another kind: the edges), and how far two references of other seeds are apart (their own noise).
+        floor, shares, noise = [], {}, []
+        kinds = {"diffuse": 1, "mirror and glass": 2, "sky": 0}
         for kind in paths:
             pose = ek.path_pose(base, "%s:%g" % (kind, rt.SPEEDS[kind] / 60.0), 60)
+            full = ref(pose)
             up = ek.guided_upscale(ref(pose, half), scene, pose, w, h)
-            floor.append(rt.both([up], [ref(pose)]))
+            floor.append(rt.both([up], [full]))
+            fl, rel = ek.flip_map(up, full), ((up - full) ** 2 / (full * full + 0.01)).mean(-1)
+            cls = ek.first_hit_classes(scene, pose, w, h)
+            pad = np.pad(cls, 1, mode="edge")
+            edge = np.zeros_like(cls, dtype=bool)
+            for dy in range(3):
+                for dx in range(3):
+                    edge |= pad[dy:dy + h, dx:dx + w] != cls
+            for name, m in list({k: cls == c for k, c in kinds.items()}.items()) + [("edges", edge)]:
+                shares.setdefault(name, []).append((m.mean(), fl[m].sum() / fl.sum() if fl is not None else float("nan"),
+                                                    rel[m].sum() / rel.sum()))
+            other = eng.reference(a.scene, pose, a.size, a.ref_spp, max_depth, 1, lights="on")
+            noise.append(rt.both([other], [full]))
         say("| the upscale alone (the half-size reference upscaled) | - | relMSE %.4f, FLIP %.3f |" % (
             statistics.median(f[0] for f in floor), statistics.median(f[1] for f in floor)))
+        say("| two references of other seeds (their own noise) | relMSE %.4f, FLIP %.3f | - |" % (
+            statistics.median(f[0] for f in noise), statistics.median(f[1] for f in noise)))
+        say()
+        say("The upscale alone: where its error lies (the mean over the paths' poses):")
+        say()
+        say("| pixels that see | of the image | of its FLIP | of its relMSE |")
+        say("|---|---:|---:|---:|")
+        for name, v in shares.items():
+            say("| %s | %s |" % (name, " | ".join("%.1f %%" % (100 * statistics.mean(x[i] for x in v)) for i in range(3))))
         say()
         say("Equal wall time: the camera at %s a second, %.1f s of frames, the error (median relMSE and FLIP) "
             "over every %dth frame of the last %.2f s; the upscale's own time taken as 0." % (
