@@ -39,6 +39,7 @@ METHODS = {
                       "the window's defaults with the a-trous passes at half resolution"),
     "window-halfdn3": (["--realtime", "--denoise-resolution", "half", "--denoise-passes", "3"],
                        "the same with three a-trous passes"),
+    "window-p3": (["--realtime", "--denoise-passes", "3"], "the window's defaults with three a-trous passes"),
     "full-off": (["--trace-fraction", "1", "--denoise", "off"], "every pixel traced, no denoise"),
     "quarter-off": (["--trace-fraction", "0.25", "--denoise", "off"], "a quarter traced, no denoise"),
 }
