@@ -134,11 +134,12 @@ def first_hit_classes(scene, pose, w, h):
 
 
 def guided_upscale(lo, scene, pose, w, h, samples=2):
-    """lo (an image of pose at w/2 x h/2) at w x h, by the best guide there is: each of a pixel's
+    """lo (an image of pose at w/2 x h/2) at w x h, by an exact guide: each of a pixel's
     samples x samples points takes the bilinear mean of the 4x4 half-size pixels nearest it that see
     the same object at their centres (the nearest of them if none of the four bilinear ones does; lo's
     own bilinear value if none of the sixteen does), and the pixel the mean of its points. The object at
-    every point and every half-size centre is the CPU ray cast's, exact: no renderer's guide is better."""
+    every point and every half-size centre is the CPU ray cast's (an upscale pass in a renderer would
+    have its own rays' instead, at a cost)."""
     lh, lw = lo.shape[:2]
     low = first_hits(scene, pose["position"], camera_rays(pose, lw, lh), ids=True)[2]
     out = np.zeros((h, w, 3))

@@ -2,7 +2,7 @@
 """Would rendering at half the size and upscaling make the window's frame both fast and good?
 
 The window's frame (render --realtime) at --size against the same frame rendered at half the width
-and height and brought to --size by the best upscale there is: evalkit.guided_upscale, whose guide is
+and height and brought to --size by an upscale with an exact guide: evalkit.guided_upscale, whose guide is
 the exact object at every point of the full-size pixels (a CPU ray cast, 2x2 points a pixel), taken
 to cost nothing. So the half-size rows are a bound for a spatial upscale guided by what the pixels
 see: a pass in the engine would take time, and its guide would be its own rays'.
@@ -77,7 +77,7 @@ def main():
         # Where its error lies: the shares of the pixels that see each kind of surface (and of those beside
         # another kind: the edges), and how far two references of other seeds are apart (their own noise).
         floor, shares, noise = [], {}, []
-        kinds = {"diffuse": 1, "mirror and glass": 2, "sky": 0}
+        kinds = {"diffuse": 1, "mirror and glass": 2, "the light": 3, "sky": 0}
         for kind in paths:
             pose = ek.path_pose(base, "%s:%g" % (kind, rt.SPEEDS[kind] / 60.0), 60)
             full = ref(pose)
