@@ -83,6 +83,15 @@ def camera_rays(pose, w, h, offset=(0.5, 0.5)):
     return normalize(d)
 
 
+def require_ray_cast(scene):
+    """Exits with one line unless the CPU ray cast below knows every object of the scene (spheres and
+    planes: the masks and guides of a mesh scene would need its triangles)."""
+    for k, obj in enumerate(scene["objects"]):
+        if obj["type"] not in ("sphere", "plane"):
+            sys.exit("evalkit: the CPU ray cast knows spheres and planes only; object %d of the scene is a %s"
+                     % (k, obj["type"]))
+
+
 def first_hits(scene, o, d, ids=False):
     """Nearest hit from the point o along unit directions d (..., 3): distance
     (inf for the sky) and class: 0 sky, 1 diffuse, 2 specular or refractive, 3 light;
@@ -103,6 +112,7 @@ def first_hits(scene, o, d, ids=False):
         sq = np.sqrt(np.maximum(disc, 0))
         return b, disc, sq
 
+    require_ray_cast(scene)
     for k, obj in enumerate(scene["objects"]):
         if obj["type"] == "sphere":
             b, disc, sq = sphere(obj["center"], obj["radius"])

@@ -39,6 +39,7 @@ def main():
     half = "%dx%d" % (w // 2, h // 2)
     with open(a.scene) as f:
         scene = json.load(f)
+    ek.require_ray_cast(scene)  # the guide is its ray cast: before minutes of benches
     base, max_depth = ek.scene_camera(scene)
     sizes = {"full": a.size, "half": half}
     lines = []
