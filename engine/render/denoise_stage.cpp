@@ -88,7 +88,7 @@ void record_denoise(const vk::Context& ctx, VkCommandBuffer cmd, const DenoiseSt
   pc.denoised = glm::uvec4(split(b.denoised.address), split(b.geometry.address));
   pc.params = st.params;
   // The a-trous passes' grid: the image, or at half resolution its 2x2 blocks.
-  const uint32_t grid_w = st.half ? (width + 1) / 2 : width, grid_h = st.half ? (height + 1) / 2 : height;
+  const uint32_t grid_w = denoise_grid(width, st.half), grid_h = denoise_grid(height, st.half);
   pc.grid = st.half ? glm::uvec4(split(b.coarse_geometry.address), split(b.coarse_aux.address))
                     : glm::uvec4(split(b.geometry.address), split(b.aux.address));
   pc.half_res = glm::uvec4(split(b.coarse_before.address), split(b.illum[1].address));

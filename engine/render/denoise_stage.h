@@ -36,6 +36,11 @@ struct DenoiseBuffers {
   vk::Buffer coarse_geometry, coarse_aux;
 };
 
+// The a-trous passes' grid along an axis of n pixels: the image's, or at half
+// resolution its 2x2 blocks' (a last block of one pixel where n is odd).
+// denoise_up.comp derives the same from the image's size.
+inline uint32_t denoise_grid(uint32_t n, bool half) { return half ? (n + 1) / 2 : n; }
+
 struct DenoiseStage {
   vk::ComputePipeline prepare, variance;
   vk::ComputePipeline down, up;  // at half resolution only

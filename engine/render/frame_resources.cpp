@@ -90,7 +90,7 @@ void create_frame_resources(const vk::Context& ctx, FrameResources& r, uint32_t 
                            // The denoise passes read and write through the addresses.
                            addressed = storage | VK_BUFFER_USAGE_SHADER_DEVICE_ADDRESS_BIT;
   const VkDeviceSize n = VkDeviceSize(w) * h, dn_n = dn ? n : 1,
-                     coarse_n = plan.denoise_half ? VkDeviceSize((w + 1) / 2) * ((h + 1) / 2) : 1;
+                     coarse_n = plan.denoise_half ? VkDeviceSize(denoise_grid(w, true)) * denoise_grid(h, true) : 1;
   std::vector<BufferPlan> buffers = {
       {&r.raw[0], "the raw colour", n * 16, storage | src, false},
       // The extra-sample list: its header, then an entry for every pixel at most
