@@ -231,12 +231,17 @@ def tonemap(rgb):
     return np.round(s * 255) / 255
 
 
+def rel_error(x, ref):
+    """The relative squared error of every pixel (HxW): each channel's squared error over the
+    reference's square (with 0.01 for dark pixels), the mean of the three. relMSE is its mean."""
+    return ((x[..., :3] - ref[..., :3]) ** 2 / (ref[..., :3] ** 2 + 0.01)).mean(-1)
+
+
 def metrics(x, ref, region):
     """relMSE, RMSE over the pixels of region (bool HxW)."""
     if region is not None and not region.any():
         return float("nan"), float("nan")
-    d2 = (x - ref) ** 2
-    rel = d2 / (ref * ref + 0.01)
+    rel, d2 = rel_error(x, ref), ((x[..., :3] - ref[..., :3]) ** 2).mean(-1)
     if region is not None:
         rel, d2 = rel[region], d2[region]
     return float(rel.mean()), float(math.sqrt(d2.mean()))

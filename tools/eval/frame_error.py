@@ -21,11 +21,6 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import evalkit as ek  # noqa: E402
 
 
-def rel_error(x, ref):
-    """Per pixel: the squared error over the reference's squared mean (with 0.01 for dark pixels)."""
-    return ((x[..., :3] - ref[..., :3]) ** 2).mean(-1) / (ref[..., :3].mean(-1) ** 2 + 1e-2)
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--bin", default=os.path.join(ek.ROOT, "build", "afterglow"))
@@ -49,7 +44,7 @@ def main():
             name, _, flags = m.partition("=")
             got = eng.frames(a.scene, a.path, a.frame + 1, a.size, 1, shlex.split(flags), 1, lights="on",
                              first=a.frame, layers=False)[a.frame][0]
-            e = rel_error(got, ref)
+            e = ek.rel_error(got, ref)
             errs.append((name, e))
             print("%s: relMSE %.5f" % (name, e.mean()))
     print("CPU: %s; %s, frame %d of %s, %s, reference %d spp" % (ek.cpu_model(), os.path.basename(a.scene), a.frame,

@@ -84,7 +84,7 @@ def main():
             full = ref(pose)
             up = ek.guided_upscale(ref(pose, half), scene, pose, w, h)
             floor.append(rt.both([up], [full]))
-            fl, rel = ek.flip_map(up, full), ((up - full) ** 2 / (full * full + 0.01)).mean(-1)
+            fl, rel = ek.flip_map(up, full), ek.rel_error(up, full)
             cls = ek.first_hit_classes(scene, pose, w, h)
             pad = np.pad(cls, 1, mode="edge")
             edge = np.zeros_like(cls, dtype=bool)
